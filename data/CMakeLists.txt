@@ -1,0 +1,13 @@
+# The plain data files are compiled into the binary, so `raygate` works from any folder.
+set(RAYGATE_DATA_FILES objects.csv instructions.csv vocabulary.txt)
+set(embedded ${CMAKE_CURRENT_BINARY_DIR}/embedded_data.cpp)
+set(body "#include \"data/embedded.hpp\"\n#include <stdexcept>\n#include <string>\nnamespace raygate::data {\nstd::string_view embedded_file(std::string_view name) {\n")
+foreach(f ${RAYGATE_DATA_FILES})
+  file(READ ${CMAKE_CURRENT_SOURCE_DIR}/${f} content)
+  string(APPEND body "  if (name == \"${f}\") return R\"raygate_data(${content})raygate_data\";\n")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${f})
+endforeach()
+string(APPEND body "  throw std::runtime_error(\"no embedded data file named \" + std::string(name));\n}\n}  // namespace raygate::data\n")
+file(GENERATE OUTPUT ${embedded} CONTENT "${body}")
+add_library(raygate_data STATIC ${embedded})
+target_include_directories(raygate_data PUBLIC ${PROJECT_SOURCE_DIR})

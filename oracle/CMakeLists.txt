@@ -1,0 +1,1 @@
+raygate_library(raygate_oracle DEPS raygate_generator)
