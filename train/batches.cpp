@@ -1,0 +1,195 @@
+#include "train/batches.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <tuple>
+
+#include "generator/random.hpp"
+
+namespace raygate::train {
+
+TrainingData::TrainingData(const std::vector<std::string>& dirs_or_files) {
+  if (dirs_or_files.empty()) throw dataset::DatasetError("no dataset folder given");
+  std::string first_path;
+  for (const auto& dir : dirs_or_files) {
+    for (const auto& path : dataset::list_shards(dir)) {
+      dataset::ShardReader reader(path);
+      const auto& meta = reader.meta();
+      if (shards_.empty()) {
+        height_ = meta.height;
+        width_ = meta.width;
+        first_path = path;
+      } else if (meta.height != height_ || meta.width != width_) {
+        throw dataset::DatasetError(path + ": frames are " + std::to_string(meta.height) + "x" +
+                                    std::to_string(meta.width) + ", but " + first_path + " has " +
+                                    std::to_string(height_) + "x" + std::to_string(width_));
+      }
+      if (reader.num_steps() > UINT32_MAX) throw dataset::DatasetError(path + ": too many steps in one shard");
+      num_states_ += reader.num_steps();
+      shards_.push_back(std::move(reader));
+    }
+  }
+  if (shards_.size() > UINT32_MAX) throw dataset::DatasetError("too many shards");
+}
+
+size_t TrainingData::num_episodes() const {
+  size_t n = 0;
+  for (const auto& s : shards_) n += s.episodes().size();
+  return n;
+}
+
+std::vector<StateRef> TrainingData::all_states() const {
+  std::vector<StateRef> out;
+  out.reserve(num_states_);
+  for (uint32_t s = 0; s < shards_.size(); ++s)
+    for (uint32_t r = 0; r < shards_[s].num_steps(); ++r) out.push_back({s, r});
+  return out;
+}
+
+const dataset::EpisodeRecord& TrainingData::episode(StateRef s) const {
+  const auto& shard = shards_[s.shard];
+  const uint32_t e = shard.steps()[s.row].episode;
+  if (e >= shard.episodes().size())
+    throw dataset::DatasetError(shard.path() + ": step " + std::to_string(s.row) + " names episode " +
+                                std::to_string(e) + " of " + std::to_string(shard.episodes().size()));
+  return shard.episodes()[e];
+}
+
+DataSplit split_by_episode(const TrainingData& data, double validation_fraction, uint64_t seed) {
+  if (!(validation_fraction >= 0 && validation_fraction < 1))
+    throw std::invalid_argument("validation fraction must be in [0, 1), got " + std::to_string(validation_fraction));
+  // (hash, shard, episode row) per episode; the hash depends on the episode's own seed.
+  std::vector<std::tuple<uint64_t, uint32_t, uint32_t>> ranked;
+  for (uint32_t s = 0; s < data.shards().size(); ++s) {
+    const auto& eps = data.shards()[s].episodes();
+    for (uint32_t e = 0; e < eps.size(); ++e) {
+      uint64_t x = seed ^ 0x76616c6964617465ull;  // "validate"
+      splitmix64(x);
+      x ^= eps[e].seed;
+      ranked.emplace_back(splitmix64(x), s, e);
+    }
+  }
+  std::sort(ranked.begin(), ranked.end());
+  size_t n_val = static_cast<size_t>(std::llround(validation_fraction * static_cast<double>(ranked.size())));
+  if (validation_fraction > 0 && ranked.size() >= 2) n_val = std::clamp<size_t>(n_val, 1, ranked.size() - 1);
+  else if (ranked.size() < 2) n_val = 0;
+  // is_val[shard][episode]
+  std::vector<std::vector<char>> is_val(data.shards().size());
+  for (uint32_t s = 0; s < data.shards().size(); ++s) is_val[s].assign(data.shards()[s].episodes().size(), 0);
+  for (size_t i = 0; i < n_val; ++i) is_val[std::get<1>(ranked[i])][std::get<2>(ranked[i])] = 1;
+  DataSplit split;
+  for (const StateRef& ref : data.all_states()) {
+    const uint32_t e = data.step(ref).episode;
+    (e < is_val[ref.shard].size() && is_val[ref.shard][e] ? split.validation : split.train).push_back(ref);
+  }
+  return split;
+}
+
+std::vector<StateRef> shuffled(const std::vector<StateRef>& states, uint64_t seed, int epoch) {
+  uint64_t x = seed ^ 0x73687566666c65ull;  // "shuffle"
+  splitmix64(x);
+  x += static_cast<uint64_t>(epoch) * 0x9E3779B97F4A7C15ull;
+  Random rng(splitmix64(x));
+  std::vector<StateRef> out = states;
+  for (size_t i = out.size(); i > 1; --i) std::swap(out[i - 1], out[rng.below(i)]);
+  return out;
+}
+
+void frame_to_chw(const uint8_t* hwc, int height, int width, float* chw) {
+  const size_t plane = static_cast<size_t>(height) * width;
+  constexpr float scale = 1.0f / 255.0f;
+  float* r = chw;
+  float* g = chw + plane;
+  float* b = chw + 2 * plane;
+  for (size_t i = 0; i < plane; ++i) {
+    r[i] = hwc[3 * i] * scale;
+    g[i] = hwc[3 * i + 1] * scale;
+    b[i] = hwc[3 * i + 2] * scale;
+  }
+}
+
+BatchStream::BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch)
+    : data_(data), states_(std::move(states)), batch_size_(batch_size), prefetch_(prefetch) {
+  if (batch_size <= 0) throw std::invalid_argument("batch size must be positive");
+  if (prefetch_ && num_batches() > 0) worker_ = std::thread([this] { produce(); });
+}
+
+BatchStream::~BatchStream() {
+  if (worker_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    worker_.join();
+  }
+}
+
+size_t BatchStream::num_batches() const { return (states_.size() + batch_size_ - 1) / batch_size_; }
+
+void BatchStream::fill(size_t batch_index, Batch& b) const {
+  const size_t begin = batch_index * batch_size_;
+  const size_t end = std::min(states_.size(), begin + batch_size_);
+  const int h = data_.height(), w = data_.width();
+  const size_t frame_bytes = static_cast<size_t>(h) * w * 3;
+  b.size = static_cast<int>(end - begin);
+  b.height = h;
+  b.width = w;
+  b.images.resize(static_cast<size_t>(b.size) * 3 * h * w);
+  b.tokens.resize(b.size);
+  b.labels.resize(b.size);
+  b.states.assign(states_.begin() + begin, states_.begin() + end);
+  std::vector<uint8_t> frame(frame_bytes);
+  for (int i = 0; i < b.size; ++i) {
+    const StateRef ref = b.states[i];
+    const auto& shard = data_.shards()[ref.shard];
+    shard.read_frame(ref.row, frame.data());
+    frame_to_chw(frame.data(), h, w, b.images.data() + static_cast<size_t>(i) * 3 * h * w);
+    const auto& step = data_.step(ref);
+    if (step.oracle_action > 2)
+      throw dataset::DatasetError(shard.path() + ": step " + std::to_string(ref.row) + " has oracle action " +
+                                  std::to_string(step.oracle_action));
+    b.labels[i] = step.oracle_action;
+    const auto& tokens = data_.episode(ref).tokens;
+    b.tokens[i].assign(tokens.begin(), tokens.end());
+  }
+}
+
+void BatchStream::produce() {
+  Batch work;
+  try {
+    for (size_t i = 0; i < num_batches(); ++i) {
+      fill(i, work);
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait(lock, [this] { return !slot_full_ || stop_; });
+      if (stop_) return;
+      std::swap(work, slot_);
+      slot_full_ = true;
+      cv_.notify_all();
+    }
+  } catch (...) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    error_ = std::current_exception();
+    cv_.notify_all();
+  }
+}
+
+bool BatchStream::next(Batch& out) {
+  if (next_index_ >= num_batches()) return false;
+  if (!prefetch_) {
+    fill(next_index_++, out);
+    return true;
+  }
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_.wait(lock, [this] { return slot_full_ || error_; });
+  if (!slot_full_ && error_) std::rethrow_exception(error_);
+  std::swap(out, slot_);
+  slot_full_ = false;
+  ++next_index_;
+  cv_.notify_all();
+  return true;
+}
+
+}  // namespace raygate::train

@@ -1,0 +1,111 @@
+#pragma once
+// Minibatches streamed from the shards of one or more dataset folders. Only the small
+// per-step and per-episode tables are held in memory (tens of bytes per state); frames are
+// read from HDF5 batch by batch, so peak memory is bounded by the batch size, not by the
+// dataset size. A background thread reads and converts the next batch while the caller
+// computes on the current one.
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "dataset/shard.hpp"
+
+namespace raygate::train {
+
+// One recorded state: shard number (index into TrainingData::shards()) and row in it.
+struct StateRef {
+  uint32_t shard = 0;
+  uint32_t row = 0;
+  bool operator==(const StateRef& o) const { return shard == o.shard && row == o.row; }
+};
+
+// Every shard of the given folders (or files), in folder order then name order.
+class TrainingData {
+ public:
+  // Throws DatasetError for a folder without shards, or shards of different image sizes
+  // (naming both files).
+  explicit TrainingData(const std::vector<std::string>& dirs_or_files);
+
+  const std::vector<dataset::ShardReader>& shards() const { return shards_; }
+  int height() const { return height_; }
+  int width() const { return width_; }
+  size_t num_states() const { return num_states_; }
+  size_t num_episodes() const;
+  // Every state in dataset order (shard by shard, row by row).
+  std::vector<StateRef> all_states() const;
+
+  const dataset::StepRecord& step(StateRef s) const { return shards_[s.shard].steps()[s.row]; }
+  const dataset::EpisodeRecord& episode(StateRef s) const;
+
+ private:
+  std::vector<dataset::ShardReader> shards_;
+  int height_ = 0, width_ = 0;
+  size_t num_states_ = 0;
+};
+
+// Train and validation states, split by episode: an episode's states all land on one side.
+// Episodes are ranked by a hash of (seed, episode seed, shard-local tie-break) and the first
+// round(fraction * episodes) go to validation, so the split depends only on the seed and
+// the episodes, not on shard order, and a map seen in training is never validated on.
+struct DataSplit {
+  std::vector<StateRef> train, validation;
+};
+DataSplit split_by_episode(const TrainingData& data, double validation_fraction, uint64_t seed);
+
+// The order of `states` for one epoch: a Fisher-Yates shuffle seeded by (seed, epoch), so
+// an epoch's order depends only on these (exact resume needs no RNG state beyond them).
+std::vector<StateRef> shuffled(const std::vector<StateRef>& states, uint64_t seed, int epoch);
+
+// One minibatch, ready for the networks.
+struct Batch {
+  int size = 0;
+  int height = 0, width = 0;
+  std::vector<float> images;               // [size, 3, height, width], pixels / 255
+  std::vector<std::vector<int>> tokens;    // [size][words]: the episode's instruction
+  std::vector<int> labels;                 // [size]: the oracle's action (0 left, 1 right, 2 forward)
+  std::vector<StateRef> states;            // [size]: where each sample came from
+};
+
+// uint8 HWC (one frame, height x width x 3) -> float CHW / 255 at out.
+void frame_to_chw(const uint8_t* hwc, int height, int width, float* chw);
+
+// Reads `states` in the given order as batches of `batch_size` (the last may be smaller).
+// With prefetch, a background thread prepares the next batch; the shards must not be
+// touched by anyone else while a stream is alive (HDF5 is not thread-safe).
+class BatchStream {
+ public:
+  BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch = true);
+  ~BatchStream();
+  BatchStream(const BatchStream&) = delete;
+  BatchStream& operator=(const BatchStream&) = delete;
+
+  size_t num_batches() const;
+  // The next batch into `out` (its buffers are reused); false when all have been read.
+  // Rethrows a reading error from the background thread.
+  bool next(Batch& out);
+
+ private:
+  void fill(size_t batch_index, Batch& b) const;
+  void produce();
+
+  const TrainingData& data_;
+  std::vector<StateRef> states_;
+  int batch_size_;
+  size_t next_index_ = 0;  // next batch handed out
+  // Prefetch, one batch ahead: the worker fills its own batch, then swaps it with slot_ once
+  // the consumer has taken the previous one; buffers cycle among three Batch objects.
+  bool prefetch_;
+  std::thread worker_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  Batch slot_;
+  bool slot_full_ = false;
+  bool stop_ = false;
+  std::exception_ptr error_;
+};
+
+}  // namespace raygate::train
