@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The main job on the built-in small preset: installs what is missing, builds, then generates
+# oracle/DAgger data, trains the Concat and GA networks, evaluates MT and ZSL and prints the
+# accuracy table (results/small/accuracy.md). Rerunning resumes: finished cells are kept.
+# Usage: bash scripts/run-small.sh [PRESET]   (PRESET: small (default) or full)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+preset=${1:-small}
+bash scripts/build.sh
+build=${RAYGATE_BUILD_DIR:-build}
+"$build/raygate" table --config "data/experiments/$preset.json" --out "results/$preset" --threads "$(nproc)"
+cat "results/$preset/accuracy.md"
