@@ -61,26 +61,17 @@ void File::close() {
   if (H5Fclose(file_.release()) < 0) fail("cannot close (disk full?)");
 }
 
-namespace {
-
-Handle string_type(size_t length) {
-  Handle t(H5Tcopy(H5T_C_S1));
-  H5Tset_size(t.get(), std::max<size_t>(length, 1));
-  H5Tset_strpad(t.get(), H5T_STR_NULLPAD);
-  H5Tset_cset(t.get(), H5T_CSET_UTF8);
-  return t;
-}
-
-}  // namespace
 
 void File::write_string_attr(hid_t obj, const std::string& name, const std::string& value) const {
-  Handle type = string_type(value.size());
+  // Variable-length UTF-8: h5py reads it as str, not bytes.
+  Handle type(H5Tcopy(H5T_C_S1));
+  H5Tset_size(type.get(), H5T_VARIABLE);
+  H5Tset_cset(type.get(), H5T_CSET_UTF8);
   Handle space(H5Screate(H5S_SCALAR));
   Handle attr(H5Acreate2(obj, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT));
   if (!attr.valid()) fail("cannot create attribute " + name);
-  const char empty = 0;
-  if (H5Awrite(attr.get(), type.get(), value.empty() ? &empty : value.data()) < 0)
-    fail("cannot write attribute " + name);
+  const char* p = value.c_str();
+  if (H5Awrite(attr.get(), type.get(), &p) < 0) fail("cannot write attribute " + name);
 }
 
 void File::write_int_attr(hid_t obj, const std::string& name, int64_t value) const {
