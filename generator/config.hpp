@@ -14,7 +14,7 @@ struct EnvConfig {
   double reach_radius = 40;   // an object is reached within this distance
   int max_steps = 30;         // T: the episode times out after this many actions
   // Actions: chosen so the oracle finishes >= 99% of hard episodes within T (docs/world.md).
-  double turn_degrees = 30;   // turn left / turn right
+  double turn_degrees = 25;   // turn left / turn right
   double step_length = 30;    // move forward
   // Camera.
   double fov_degrees = 106;   // horizontal field of view (ZDoom's at a 16:9 screen)
