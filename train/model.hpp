@@ -1,0 +1,129 @@
+#pragma once
+// The paper's imitation-learning networks (Chaplot et al., AAAI 2018), Concat and
+// Gated-Attention, on our layers. Shapes at the default 3x168x300 input:
+//   frames [B,3,168,300] -> conv1 128x8x8/4 +ReLU [B,41,74,128] -> conv2 64x4x4/2 +ReLU
+//   [B,19,36,64] -> conv3 64x4x4/2 +ReLU [B,8,17,64] -> flatten C,H,W [B,8704]
+//   instruction tokens -> embedding [L,32] -> GRU 256, last state [B,256]
+//   GA:     attention = sigmoid(Linear 256->64) [B,64]; each a[c] scales map c -> [B,8704]
+//   Concat: [flatten, instruction] -> [B,8960]
+//   -> fc Linear 512 + ReLU -> policy Linear 3 = logits [B,3] -> softmax = probabilities.
+// Parameters are named and shaped as the equivalent PyTorch module's state_dict (conv1.weight
+// [128,3,8,8], gru.weight_ih_l0 [768,32], fc.weight [512, 8704|8960], ...); feature maps run
+// channels-last inside, but every tensor a user sees is in PyTorch's layout.
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "train/loss.hpp"
+#include "train/nn/conv2d.hpp"
+#include "train/nn/embedding.hpp"
+#include "train/nn/gru.hpp"
+#include "train/nn/linear.hpp"
+#include "train/nn/parameter.hpp"
+#include "train/rmsprop.hpp"
+
+namespace raygate::train {
+
+enum class ModelKind { concat, gated_attention };
+
+// "ga" | "concat" (also "gated-attention"); throws for anything else.
+ModelKind parse_model_kind(const std::string& name);
+std::string model_kind_name(ModelKind kind);  // "ga" | "concat"
+// The paper's reported parameter count (BC/DAgger): Concat 5.21M, GA 5.09M.
+double paper_parameter_count(ModelKind kind);
+
+struct ModelConfig {
+  ModelKind kind = ModelKind::gated_attention;
+  int height = 168, width = 300;  // input frames 3 x height x width
+  int vocabulary = 17;            // data/vocabulary.txt
+  int embedding = 32;             // word embedding size (the original code's)
+  int hidden = 256;               // GRU size = instruction vector
+  int fc = 512;                   // policy hidden layer
+  int actions = 3;                // turn left, turn right, move forward
+  // Throws one clear line for a size that cannot work (e.g. an image smaller than the convs need).
+  void validate() const;
+  std::string to_json() const;
+};
+
+// How frames are laid out in memory: PyTorch's [B,3,H,W] or the dataset's [B,H,W,3].
+enum class FrameLayout { chw, hwc };
+
+// One row of the model's summary: a layer, its output shape (per sample) and parameters.
+struct LayerSummary {
+  std::string layer, output;
+  std::vector<std::string> parameters;
+};
+
+template <class T>
+class Network {
+ public:
+  explicit Network(const ModelConfig& config, uint64_t seed = 1);
+
+  const ModelConfig& config() const { return config_; }
+  ModelKind kind() const { return config_.kind; }
+  // Redraws every weight with PyTorch's default initialisations from `seed`.
+  void initialise(uint64_t seed);
+  // Every parameter in state_dict order (pointers stay valid for the model's lifetime).
+  std::vector<nn::Parameter<T>*> parameters();
+  std::vector<const nn::Parameter<T>*> parameters() const;
+  nn::Parameter<T>& parameter(const std::string& name);  // throws for an unknown name
+  size_t parameter_count() const;
+  std::vector<LayerSummary> summary() const;
+  const nn::Conv2dShape& conv_shape(int i) const;  // i = 0, 1, 2
+  int feature_size() const;                         // C*H*W of conv3's output (8704)
+
+  // Forward pass for B = instructions.size() samples. frames: [B,3,H,W] (chw) or [B,H,W,3]
+  // (hwc), floats in [0,1]; instructions: B lists of token ids. Keeps what backward needs
+  // (with hwc the frames are read again by backward: keep them alive until then).
+  void forward(const T* frames, const std::vector<std::vector<int>>& instructions,
+               FrameLayout layout = FrameLayout::chw);
+  int batch() const { return batch_; }
+  const T* logits() const { return logits_.data(); }              // [B, actions]
+  const T* probabilities() const { return probabilities_.data(); }  // [B, actions]
+  const T* attention() const;  // GA: [B, 64] sigmoid gates; Concat: nullptr
+  const T* instruction_vectors() const { return instruction_.data(); }  // [B, hidden]
+
+  // After forward: the loss against the oracle's actions [B]; adds dL/dθ to every grad.
+  double backward(const int* actions, LossKind loss);
+  // After forward: backward from dL/dlogits [B, actions]; adds to every grad.
+  void backward_logits(const T* d_logits);
+  void zero_grad();
+
+ private:
+  void reserve(int batch);
+  void encode_instructions(const std::vector<std::vector<int>>& instructions);
+
+  ModelConfig config_;
+  nn::Conv2d<T> conv1_, conv2_, conv3_;
+  nn::Embedding<T> embedding_;
+  nn::GRU<T> gru_;
+  nn::Linear<T> attention_;  // GA only
+  nn::Linear<T> fc_, policy_;
+
+  int batch_ = 0, capacity_ = 0;
+  const T* input_ = nullptr;     // [B,H,W,3] used by conv1 (either frames_hwc_ or the caller's)
+  std::vector<T> frames_hwc_;    // [B,H,W,3]
+  std::vector<T> a1_, a2_, a3_;  // conv outputs, channels-last
+  std::vector<T> features_;      // [B, C, P] flattened conv3 output
+  std::vector<T> attention_logits_, attention_gates_;  // [B, 64]
+  std::vector<T> joined_;        // fc input: [B, 8704] (GA) or [B, 8960] (Concat)
+  std::vector<T> hidden_, logits_, probabilities_;   // [B,512], [B,3], [B,3]
+  std::vector<T> instruction_;   // [B, hidden]
+  // Distinct instructions of the batch: the GRU runs once for each.
+  std::vector<std::vector<int>> distinct_;
+  std::vector<int> sample_instruction_;  // [B] -> index into distinct_
+  std::vector<std::vector<T>> words_, states_, caches_;  // per distinct: [L,E], [L,H], [L,4H]
+  // Gradients of the activations (same shapes as above).
+  std::vector<T> d_a1_, d_a2_, d_a3_, d_features_, d_gates_, d_attention_logits_, d_joined_, d_hidden_,
+      d_logits_, d_probabilities_, d_instruction_, d_states_, d_words_;
+};
+
+using Model = Network<float>;
+
+// One optimisation step: zero grads, forward, loss, backward, RMSProp update. Returns the loss.
+double train_step(Model& model, RMSProp<float>& optimiser, const float* frames,
+                  const std::vector<std::vector<int>>& instructions, const int* actions, LossKind loss,
+                  FrameLayout layout = FrameLayout::chw);
+
+}  // namespace raygate::train

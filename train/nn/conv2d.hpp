@@ -1,0 +1,63 @@
+#pragma once
+// Conv2d on channels-last (HWC) maps, no padding, as im2col + one GEMM per sample:
+//   in [B, H, W, C] -> col [P = Ho*Wo, K = k*k*C] (K in kh, kw, c order)
+//   out [B, Ho, Wo, Co] = col x Wp [K, Co] + bias, ReLU fused when asked.
+// The weight is kept in PyTorch's layout [Co, C, k, k] (state_dict "convN.weight") and packed
+// into Wp before each forward. Samples are split across threads in fixed contiguous blocks;
+// each thread's GEMMs run single-threaded on its own (cache-resident) im2col buffer, and the
+// weight gradients are reduced in thread order, so results are deterministic per thread count.
+#include <string>
+#include <vector>
+
+#include "train/nn/parameter.hpp"
+
+namespace raygate::train::nn {
+
+struct Conv2dShape {
+  int in_channels = 0, out_channels = 0, kernel = 0, stride = 1, in_height = 0, in_width = 0;
+
+  int out_height() const { return (in_height - kernel) / stride + 1; }
+  int out_width() const { return (in_width - kernel) / stride + 1; }
+  int positions() const { return out_height() * out_width(); }
+  int patch() const { return kernel * kernel * in_channels; }
+  size_t in_size() const { return static_cast<size_t>(in_height) * in_width * in_channels; }
+  size_t out_size() const { return static_cast<size_t>(positions()) * out_channels; }
+  // Throws unless the image is at least one kernel large.
+  void validate(const std::string& name) const;
+};
+
+template <class T>
+class Conv2d {
+ public:
+  Conv2d(const std::string& name, const Conv2dShape& shape, bool relu);
+
+  const Conv2dShape& shape() const { return shape_; }
+  bool relu() const { return relu_; }
+  Parameter<T> weight;  // [Co, C, k, k]
+  Parameter<T> bias;    // [Co]
+
+  // in [B, H, W, C] -> out [B, Ho, Wo, Co] (overwritten).
+  void forward(const T* in, T* out, int batch);
+  // From the forward's in/out and dout [B, Ho, Wo, Co]: weight.grad and bias.grad +=, and
+  // din [B, H, W, C] += dL/din unless din is null (conv1 needs no input gradient).
+  // Must follow a forward with the same weights.
+  void backward(const T* in, const T* out, const T* dout, T* din, int batch);
+
+ private:
+  struct Scratch {
+    std::vector<T> col, dcol, grad, dweight, dbias;
+  };
+  void pack_weight();
+  void im2col(const T* in, T* col) const;
+  void col2im_add(const T* col, T* in) const;
+  void forward_sample(const T* in, T* out, Scratch& s) const;
+  void backward_sample(const T* in, const T* out, const T* dout, T* din, Scratch& s) const;
+  std::vector<Scratch>& scratch(int workers, bool backward);
+
+  Conv2dShape shape_;
+  bool relu_;
+  std::vector<T> packed_;  // Wp [K, Co]
+  std::vector<Scratch> scratch_;
+};
+
+}  // namespace raygate::train::nn

@@ -1,0 +1,19 @@
+#include "train/nn/threads.hpp"
+
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Core>
+#include <omp.h>
+
+namespace raygate::train::nn {
+
+void set_threads(int threads) {
+  if (threads < 1) throw std::runtime_error("thread count must be at least 1, got " + std::to_string(threads));
+  omp_set_num_threads(threads);
+  Eigen::setNbThreads(threads);
+}
+
+int threads() { return omp_get_max_threads(); }
+
+}  // namespace raygate::train::nn

@@ -1,0 +1,19 @@
+#pragma once
+// Thread count for the network: OpenMP loops over batch items and Eigen's GEMM share it.
+// Results are deterministic for a fixed count (static partitions, reductions in thread order).
+#include <utility>
+
+namespace raygate::train::nn {
+
+// Sets the threads used by every layer (>= 1).
+void set_threads(int threads);
+int threads();
+
+// Items [begin, end) of `count` that worker `index` of `workers` handles: contiguous, fixed.
+inline std::pair<int, int> partition(int count, int workers, int index) {
+  const int base = count / workers, extra = count % workers;
+  const int begin = index * base + (index < extra ? index : extra);
+  return {begin, begin + base + (index < extra ? 1 : 0)};
+}
+
+}  // namespace raygate::train::nn
