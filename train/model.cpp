@@ -60,10 +60,10 @@ std::string shape_text(std::initializer_list<int> dims) {
 void ModelConfig::validate() const {
   if (vocabulary < 1 || embedding < 1 || hidden < 1 || fc < 1 || actions < 1)
     throw std::runtime_error("model sizes (vocabulary, embedding, hidden, fc, actions) must be positive");
-  // The three convs need at least 36x36 input (8/4 -> 8, 4/2 -> 4, 4/2 -> 1).
-  if (height < 36 || width < 36)
+  // The three convs need at least 44x44 input (8/4 -> 10, 4/2 -> 4, 4/2 -> 1).
+  if (height < 44 || width < 44)
     throw std::runtime_error("image " + std::to_string(height) + "x" + std::to_string(width) +
-                             " is too small for the network (at least 36x36)");
+                             " is too small for the network (at least 44x44)");
 }
 
 std::string ModelConfig::to_json() const {

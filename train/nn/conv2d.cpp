@@ -45,17 +45,17 @@ void Conv2d<T>::pack_weight() {
 }
 
 template <class T>
-void Conv2d<T>::im2col(const T* in, T* col) const {
-  const int Ho = shape_.out_height(), Wo = shape_.out_width(), W = shape_.in_width, C = shape_.in_channels;
+void Conv2d<T>::im2col(const T* in, T* col, int p0, int p1) const {
+  const int Wo = shape_.out_width(), W = shape_.in_width, C = shape_.in_channels;
   const int k = shape_.kernel, s = shape_.stride, K = shape_.patch(), run = k * C;
-  for (int oh = 0; oh < Ho; ++oh)
-    for (int ow = 0; ow < Wo; ++ow) {
-      T* dst = col + static_cast<size_t>(oh * Wo + ow) * K;
-      for (int kh = 0; kh < k; ++kh) {
-        const T* src = in + (static_cast<size_t>(oh * s + kh) * W + ow * s) * C;
-        std::copy(src, src + run, dst + kh * run);
-      }
+  for (int p = p0; p < p1; ++p) {
+    const int oh = p / Wo, ow = p % Wo;
+    T* dst = col + static_cast<size_t>(p) * K;
+    for (int kh = 0; kh < k; ++kh) {
+      const T* src = in + (static_cast<size_t>(oh * s + kh) * W + ow * s) * C;
+      std::copy(src, src + run, dst + kh * run);
     }
+  }
 }
 
 template <class T>
@@ -90,14 +90,15 @@ std::vector<typename Conv2d<T>::Scratch>& Conv2d<T>::scratch(int workers, bool b
 }
 
 template <class T>
-void Conv2d<T>::forward_sample(const T* in, T* out, Scratch& s) const {
-  const int P = shape_.positions(), K = shape_.patch(), Co = shape_.out_channels;
-  im2col(in, s.col.data());
-  RowMap<T> y(out, P, Co);
-  y.noalias() = ConstRowMap<T>(s.col.data(), P, K) * ConstRowMap<T>(packed_.data(), K, Co);
+void Conv2d<T>::forward_rows(const T* in, T* out, Scratch& s, int p0, int p1) const {
+  const int K = shape_.patch(), Co = shape_.out_channels, rows = p1 - p0;
+  if (rows <= 0) return;
+  im2col(in, s.col.data(), p0, p1);
+  RowMap<T> y(out + static_cast<size_t>(p0) * Co, rows, Co);
+  y.noalias() = ConstRowMap<T>(s.col.data() + static_cast<size_t>(p0) * K, rows, K) * ConstRowMap<T>(packed_.data(), K, Co);
   const T* b = bias.value.data();
-  for (int p = 0; p < P; ++p) {
-    T* row = out + static_cast<size_t>(p) * Co;
+  for (int p = 0; p < rows; ++p) {
+    T* row = y.data() + static_cast<size_t>(p) * Co;
     for (int co = 0; co < Co; ++co) row[co] += b[co];
     if (relu_) ReLU::forward(row, row, Co);
   }
@@ -106,17 +107,26 @@ void Conv2d<T>::forward_sample(const T* in, T* out, Scratch& s) const {
 template <class T>
 void Conv2d<T>::forward(const T* in, T* out, int batch) {
   pack_weight();
-  const int workers = std::min(threads(), batch);
-  auto& sc = scratch(std::max(workers, 1), false);
-  if (workers <= 1) {  // one sample per call: let Eigen spread each GEMM over the threads
-    for (int b = 0; b < batch; ++b) forward_sample(in + b * shape_.in_size(), out + b * shape_.out_size(), sc[0]);
-    return;
-  }
+  const int workers = threads();
+  auto& sc = scratch(workers, false);
+  const size_t is = shape_.in_size(), os = shape_.out_size();
+  const int P = shape_.positions();
+  if (batch >= workers) {  // whole samples per thread
+#pragma omp parallel num_threads(workers) if (workers > 1)
+    {
+      const int t = omp_get_thread_num();
+      const auto [b0, b1] = partition(batch, workers, t);
+      for (int b = b0; b < b1; ++b) forward_rows(in + b * is, out + b * os, sc[t], 0, P);
+    }
+  } else {  // fewer samples than threads (small inference batches): split the positions
+    for (int b = 0; b < batch; ++b) {
 #pragma omp parallel num_threads(workers)
-  {
-    const int t = omp_get_thread_num();
-    const auto [b0, b1] = partition(batch, workers, t);
-    for (int b = b0; b < b1; ++b) forward_sample(in + b * shape_.in_size(), out + b * shape_.out_size(), sc[t]);
+      {
+        const int t = omp_get_thread_num();
+        const auto [p0, p1] = partition(P, workers, t);
+        forward_rows(in + b * is, out + b * os, sc[t], p0, p1);
+      }
+    }
   }
 }
 
@@ -129,7 +139,7 @@ void Conv2d<T>::backward_sample(const T* in, const T* out, const T* dout, T* din
   else std::copy(dout, dout + n, g);
   for (int p = 0; p < P; ++p)
     for (int co = 0; co < Co; ++co) s.dbias[co] += g[static_cast<size_t>(p) * Co + co];
-  im2col(in, s.col.data());
+  im2col(in, s.col.data(), 0, P);
   ConstRowMap<T> gm(g, P, Co);
   RowMap<T>(s.dweight.data(), K, Co).noalias() += ConstRowMap<T>(s.col.data(), P, K).transpose() * gm;
   if (din) {

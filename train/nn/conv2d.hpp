@@ -22,6 +22,7 @@ struct Conv2dShape {
   int patch() const { return kernel * kernel * in_channels; }
   size_t in_size() const { return static_cast<size_t>(in_height) * in_width * in_channels; }
   size_t out_size() const { return static_cast<size_t>(positions()) * out_channels; }
+  size_t weight_size() const { return static_cast<size_t>(patch()) * out_channels; }
   // Throws unless the image is at least one kernel large.
   void validate(const std::string& name) const;
 };
@@ -48,9 +49,9 @@ class Conv2d {
     std::vector<T> col, dcol, grad, dweight, dbias;
   };
   void pack_weight();
-  void im2col(const T* in, T* col) const;
+  void im2col(const T* in, T* col, int p0, int p1) const;  // rows p0..p1 of col
   void col2im_add(const T* col, T* in) const;
-  void forward_sample(const T* in, T* out, Scratch& s) const;
+  void forward_rows(const T* in, T* out, Scratch& s, int p0, int p1) const;  // positions p0..p1
   void backward_sample(const T* in, const T* out, const T* dout, T* din, Scratch& s) const;
   std::vector<Scratch>& scratch(int workers, bool backward);
 

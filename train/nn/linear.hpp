@@ -1,6 +1,7 @@
 #pragma once
 // Linear (PyTorch's nn.Linear): x [B, In] -> y [B, Out] = x W^T + b, W [Out, In] ("name.weight"),
-// b [Out] ("name.bias"), ReLU fused when asked. One GEMM over the batch (Eigen's threads).
+// b [Out] ("name.bias"), ReLU fused when asked. One GEMM over the batch, its outputs split
+// across threads.
 #include <string>
 #include <vector>
 

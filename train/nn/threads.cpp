@@ -11,9 +11,16 @@ namespace raygate::train::nn {
 void set_threads(int threads) {
   if (threads < 1) throw std::runtime_error("thread count must be at least 1, got " + std::to_string(threads));
   omp_set_num_threads(threads);
-  Eigen::setNbThreads(threads);
+  // Eigen's own GEMM threading synchronises inside every product and stalls when a core is
+  // shared with other work; the layers split their products across threads themselves.
+  Eigen::setNbThreads(1);
 }
 
 int threads() { return omp_get_max_threads(); }
+
+namespace {
+// Also before any set_threads call: no Eigen product ever starts its own threads.
+const bool eigen_single_threaded = (Eigen::setNbThreads(1), true);
+}  // namespace
 
 }  // namespace raygate::train::nn

@@ -1,5 +1,6 @@
 #pragma once
-// Thread count for the network: OpenMP loops over batch items and Eigen's GEMM share it.
+// Thread count for the network: the layers' OpenMP loops (over batch items, or over output
+// blocks of one product) use it; Eigen's GEMMs run single-threaded inside them.
 // Results are deterministic for a fixed count (static partitions, reductions in thread order).
 #include <utility>
 

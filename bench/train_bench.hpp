@@ -1,0 +1,53 @@
+#pragma once
+// Speed of the networks on synthetic data, with the machine's float GEMM rate measured in
+// the same run so the figure can be read as a share of the roofline:
+//   train: samples/s of full steps (forward, Huber loss, backward, RMSProp) at batch B;
+//   infer: frames/s of batched forward passes (probabilities and GA attention).
+#include <string>
+
+#include "train/model.hpp"
+
+namespace raygate::bench {
+
+struct NetworkBenchOptions {
+  std::string model = "ga";       // ga | concat
+  int batch = 32;
+  int steps = 10;                 // timed steps (after `warmup` untimed ones)
+  int warmup = 2;
+  int threads = 0;                // 0: all cores
+  int height = 168, width = 300;
+  std::string loss = "huber";     // training only
+  double gemm_seconds = 1.0;      // time spent measuring the GEMM rate
+};
+
+struct NetworkBenchReport {
+  std::string what;               // "train" | "infer"
+  NetworkBenchOptions options;
+  int threads = 0;
+  double seconds = 0;             // timed wall time
+  double samples_per_second = 0;  // frames/s for infer
+  double gflop_per_sample = 0;    // GEMM work per sample (2 x multiply-adds)
+  double gemm_gflops = 0;         // measured: Eigen float GEMM of conv2's shape, one per thread
+  double roofline_samples_per_second = 0;
+  double share_of_roofline = 0;
+  double achieved_gflops = 0;
+  double last_loss = 0;           // train: the last step's loss (finite: the run was real)
+};
+
+// Multiply-adds x 2 per sample of the network's GEMM-shaped work (convs, linears; the GRU is
+// per distinct instruction and negligible): forward only, or a training step (forward,
+// weight gradients everywhere, input gradients for all but conv1).
+double inference_flop_per_sample(const train::ModelConfig& config);
+double training_flop_per_sample(const train::ModelConfig& config);
+
+// Eigen float GEMM rate in GFLOP/s with `threads` threads each running its own single-threaded
+// product of conv2's shape ([684 x 2048] x [2048 x 64]), as the conv layers do.
+double measure_gemm_gflops(int threads, double seconds);
+
+NetworkBenchReport bench_train(const NetworkBenchOptions& options);
+NetworkBenchReport bench_infer(const NetworkBenchOptions& options);
+
+std::string to_json(const NetworkBenchReport& report);
+std::string to_text(const NetworkBenchReport& report);
+
+}  // namespace raygate::bench
