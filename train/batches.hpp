@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <stdexcept>  // before dataset/shard.hpp, which uses std::runtime_error without it
 #include <string>
 #include <thread>
 #include <vector>
@@ -74,8 +75,8 @@ struct Batch {
 void frame_to_chw(const uint8_t* hwc, int height, int width, float* chw);
 
 // Reads `states` in the given order as batches of `batch_size` (the last may be smaller).
-// With prefetch, a background thread prepares the next batch; the shards must not be
-// touched by anyone else while a stream is alive (HDF5 is not thread-safe).
+// With prefetch, a background thread prepares the next batch (ShardReader::read_frame is
+// thread-safe, so other readers of the same shards may run meanwhile).
 class BatchStream {
  public:
   BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch = true);

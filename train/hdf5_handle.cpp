@@ -7,7 +7,6 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <mutex>
 #include <stdexcept>
 
 namespace raygate::train::h5 {
@@ -28,8 +27,10 @@ void Handle::reset() {
 }
 
 void silence_errors() {
-  static std::once_flag once;
-  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+  // Debian's HDF5 is built thread-safe, with one error stack per thread: silence each.
+  thread_local bool silenced = false;
+  if (!silenced) H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  silenced = true;
 }
 
 void File::fail(const std::string& what) const { throw std::runtime_error(path_ + ": " + what); }
@@ -160,6 +161,60 @@ void File::write_float(const std::string& name, const std::vector<uint64_t>& sha
 
 void File::write_int32(const std::string& name, const std::vector<uint64_t>& shape, const int32_t* data) const {
   write_dataset(*this, name, shape, H5T_STD_I32LE, H5T_NATIVE_INT32, data);
+}
+
+namespace {
+
+void create_rows(const File& f, const std::string& name, const std::vector<uint64_t>& shape, hid_t file_type) {
+  if (shape.empty()) f.fail("row dataset " + name + " needs at least one dimension");
+  std::vector<hsize_t> dims(shape.begin(), shape.end());
+  Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
+  if (dims[0] > 0) {
+    std::vector<hsize_t> chunk = dims;
+    hsize_t row = 1;
+    for (size_t i = 1; i < dims.size(); ++i) row *= dims[i];
+    chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(dims[0], std::max<hsize_t>(1, 16384 / std::max<hsize_t>(row, 1))));
+    H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data());
+    H5Pset_deflate(dcpl.get(), 4);
+  }
+  Handle lcpl(H5Pcreate(H5P_LINK_CREATE));
+  H5Pset_create_intermediate_group(lcpl.get(), 1);
+  Handle ds(H5Dcreate2(f.id(), name.c_str(), file_type, space.get(), lcpl.get(), dcpl.get(), H5P_DEFAULT));
+  if (!ds.valid()) f.fail("cannot create dataset " + name);
+}
+
+void write_rows(const File& f, const std::string& name, uint64_t first, uint64_t rows, hid_t mem_type, const void* data) {
+  if (rows == 0) return;
+  Handle ds(H5Dopen2(f.id(), name.c_str(), H5P_DEFAULT));
+  if (!ds.valid()) f.fail("missing dataset " + name);
+  Handle space(H5Dget_space(ds.get()));
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  std::vector<hsize_t> dims(rank), start(rank, 0), count(rank);
+  H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+  count = dims;
+  start[0] = first;
+  count[0] = rows;
+  if (first + rows > dims[0]) f.fail("rows past the end of " + name);
+  H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
+  Handle mem(H5Screate_simple(rank, count.data(), nullptr));
+  if (H5Dwrite(ds.get(), mem_type, mem.get(), space.get(), H5P_DEFAULT, data) < 0)
+    f.fail("cannot write dataset " + name + " (disk full?)");
+}
+
+}  // namespace
+
+void File::create_float(const std::string& name, const std::vector<uint64_t>& shape) const {
+  create_rows(*this, name, shape, H5T_IEEE_F32LE);
+}
+void File::create_int32(const std::string& name, const std::vector<uint64_t>& shape) const {
+  create_rows(*this, name, shape, H5T_STD_I32LE);
+}
+void File::write_float_rows(const std::string& name, uint64_t first, uint64_t rows, const float* data) const {
+  write_rows(*this, name, first, rows, H5T_NATIVE_FLOAT, data);
+}
+void File::write_int32_rows(const std::string& name, uint64_t first, uint64_t rows, const int32_t* data) const {
+  write_rows(*this, name, first, rows, H5T_NATIVE_INT32, data);
 }
 
 bool File::exists(const std::string& name) const {

@@ -41,7 +41,7 @@ class Handle {
   hid_t id_ = -1;
 };
 
-// Switches off HDF5's printing of error stacks (once per process).
+// Switches off HDF5's printing of error stacks for the calling thread.
 void silence_errors();
 
 // A file for reading/writing; `path` is what error messages name.
@@ -66,6 +66,12 @@ class File {
   // Datasets. `name` may contain '/': intermediate groups are created. Data is row-major.
   void write_float(const std::string& name, const std::vector<uint64_t>& shape, const float* data) const;
   void write_int32(const std::string& name, const std::vector<uint64_t>& shape, const int32_t* data) const;
+  // Row-streamed datasets: create with the full shape, then write rows [first, first + rows)
+  // (each row is the product of the other dimensions). Chunked by rows, deflate-compressed.
+  void create_float(const std::string& name, const std::vector<uint64_t>& shape) const;
+  void create_int32(const std::string& name, const std::vector<uint64_t>& shape) const;
+  void write_float_rows(const std::string& name, uint64_t first, uint64_t rows, const float* data) const;
+  void write_int32_rows(const std::string& name, uint64_t first, uint64_t rows, const int32_t* data) const;
   bool exists(const std::string& name) const;
   std::vector<uint64_t> shape_of(const std::string& name) const;
   // Reads a float32 dataset (converts any float type HDF5 can convert; refuses integers).

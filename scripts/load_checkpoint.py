@@ -1,0 +1,161 @@
+#!/usr/bin/env python3
+"""Load a raygate checkpoint (HDF5) into the equivalent PyTorch module.
+
+    /usr/bin/python3 scripts/load_checkpoint.py ckpt.h5
+        builds the module, loads the state_dict strictly and prints its tensors.
+    /usr/bin/python3 scripts/load_checkpoint.py ckpt.h5 --compare preds.h5 --data DIR
+        also runs PyTorch on every state that `raygate predict` wrote to preds.h5 and checks
+        the probabilities (and GA attention) agree; exits 1 if they do not.
+
+Needs h5py, numpy and (for the module) torch; see docs/checkpoint.md.
+"""
+import argparse
+import glob
+import json
+import os
+import sys
+
+import h5py
+import numpy as np
+
+
+def read_checkpoint(path):
+    """-> (attributes dict, state_dict of numpy arrays in the file's order)."""
+    with h5py.File(path, "r") as f:
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        order = json.loads(attrs["parameter_order"])
+        state = {name: np.array(f[name], dtype=np.float32) for name in order}
+    return attrs, state
+
+
+def build_module(attrs):
+    import torch
+    from torch import nn
+
+    kind = attrs["model_kind"]
+    vocab = json.loads(attrs["vocabulary"])
+    height, width = int(attrs["image_height"]), int(attrs["image_width"])
+
+    class Net(nn.Module):
+        """The paper's imitation network: conv stack, GRU instruction encoder, then either
+        Gated-Attention (sigmoid(attention(h)) scales each feature map) or concatenation."""
+
+        def __init__(self):
+            super().__init__()
+            self.conv1 = nn.Conv2d(3, 128, 8, stride=4)
+            self.conv2 = nn.Conv2d(128, 64, 4, stride=2)
+            self.conv3 = nn.Conv2d(64, 64, 4, stride=2)
+            self.embedding = nn.Embedding(len(vocab), 32)
+            self.gru = nn.GRU(32, 256, batch_first=True)
+            with torch.no_grad():
+                probe = self.features(torch.zeros(1, 3, height, width))
+            channels, positions = probe.shape[1], probe.shape[2] * probe.shape[3]
+            if kind == "ga":
+                self.attention = nn.Linear(256, channels)
+                fc_in = channels * positions
+            else:
+                fc_in = channels * positions + 256
+            self.fc = nn.Linear(fc_in, 512)
+            self.policy = nn.Linear(512, 3)
+
+        def features(self, images):
+            x = torch.relu(self.conv1(images))
+            x = torch.relu(self.conv2(x))
+            return torch.relu(self.conv3(x))
+
+        def forward(self, images, tokens):
+            """images [B,3,H,W] in [0,1]; tokens: list of B lists of token ids.
+            -> (probabilities [B,3], attention [B,64] or None)"""
+            x = self.features(images)
+            hidden = []
+            for t in tokens:  # instructions differ in length: run each on its own
+                _, h = self.gru(self.embedding(torch.tensor([t], dtype=torch.long)))
+                hidden.append(h[0, 0])
+            h = torch.stack(hidden)
+            attention = None
+            if kind == "ga":
+                attention = torch.sigmoid(self.attention(h))
+                x = (x * attention[:, :, None, None]).flatten(1)
+            else:
+                x = torch.cat([x.flatten(1), h], dim=1)
+            x = torch.relu(self.fc(x))
+            return torch.softmax(self.policy(x), dim=1), attention
+
+    return Net()
+
+
+def load(path):
+    """The PyTorch module with the checkpoint's weights (strict: every name and shape)."""
+    import torch
+
+    attrs, state = read_checkpoint(path)
+    net = build_module(attrs)
+    net.load_state_dict({k: torch.from_numpy(v) for k, v in state.items()}, strict=True)
+    return net.eval(), attrs
+
+
+def shard_files(folder):
+    if os.path.isfile(folder):
+        return [folder]
+    return sorted(p for p in glob.glob(os.path.join(folder, "*.h5")) if ".tmp-" not in p)
+
+
+def compare(net, attrs, preds_path, data_dirs, limit):
+    import torch
+
+    shards = [p for d in data_dirs for p in shard_files(d)]
+    with h5py.File(preds_path, "r") as p:
+        probs = np.array(p["probabilities"])
+        shard_of = np.array(p["shard"])
+        row_of = np.array(p["row"])
+        attention = np.array(p["attention"]) if "attention" in p else None
+    n = min(limit, len(probs))
+    worst_p, worst_a = 0.0, 0.0
+    for i in range(n):
+        with h5py.File(shards[shard_of[i]], "r") as s:
+            frame = np.array(s["frames"][row_of[i]], dtype=np.float32) / 255.0
+            episode = int(s["episode"][row_of[i]]) if "episode" in s else int(s["steps/episode"][row_of[i]])
+            tokens = episode_tokens(s, episode)
+        image = torch.from_numpy(frame).permute(2, 0, 1)[None]
+        with torch.no_grad():
+            pr, at = net(image, [tokens])
+        worst_p = max(worst_p, float(np.abs(pr.numpy()[0] - probs[i]).max()))
+        if attention is not None:
+            worst_a = max(worst_a, float(np.abs(at.numpy()[0] - attention[i]).max()))
+    print(f"compared {n} states: max |dp| = {worst_p:.2e}, max |da| = {worst_a:.2e}")
+    return worst_p < 1e-4 and worst_a < 1e-4
+
+
+def episode_tokens(shard, episode):
+    """Token ids of an episode's instruction, from the episode table (docs/dataset.md)."""
+    table = shard["episodes"]
+    if isinstance(table, h5py.Group):
+        tokens = table["tokens"][episode]
+        if "token_count" in table:
+            tokens = tokens[: int(table["token_count"][episode])]
+    else:
+        tokens = table[episode]["tokens"]
+    return [int(t) for t in np.asarray(tokens).ravel() if t >= 0]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("checkpoint")
+    ap.add_argument("--compare", metavar="PREDS_H5", help="output of raygate predict to check against")
+    ap.add_argument("--data", nargs="+", default=[], help="the dataset folders given to raygate predict")
+    ap.add_argument("--limit", type=int, default=64, help="states to compare (default 64)")
+    args = ap.parse_args()
+    net, attrs = load(args.checkpoint)
+    print(f"{args.checkpoint}: {attrs['model_kind']} model, image {attrs['image_height']}x{attrs['image_width']}, "
+          f"epoch {attrs['epoch']}, {sum(p.numel() for p in net.parameters())} parameters")
+    for name, t in net.state_dict().items():
+        print(f"  {name} {list(t.shape)}")
+    if args.compare:
+        if not compare(net, attrs, args.compare, args.data, args.limit):
+            print("MISMATCH between raygate and PyTorch", file=sys.stderr)
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

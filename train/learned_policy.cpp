@@ -1,0 +1,60 @@
+#include "train/learned_policy.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <thread>
+
+#include "generator/catalog.hpp"
+#include "train/model_state.hpp"
+#include "train/nn/threads.hpp"
+
+namespace raygate::train {
+
+int argmax(const float* values, int n) {
+  int best = 0;
+  for (int i = 1; i < n; ++i)
+    if (values[i] > values[best]) best = i;
+  return best;
+}
+
+LearnedPolicy::LearnedPolicy(std::unique_ptr<Model> model, int threads, int max_batch)
+    : model_(std::move(model)),
+      threads_(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))),
+      max_batch_(max_batch) {
+  if (!model_) throw std::invalid_argument("learned policy without a model");
+  if (max_batch_ < 1) throw std::invalid_argument("learned policy batch must be at least 1");
+}
+
+std::string LearnedPolicy::name() const { return "learned-" + model_kind_name(model_->kind()); }
+
+void LearnedPolicy::act(const std::vector<Observation>& batch, std::vector<Action>& actions) {
+  actions.resize(batch.size());
+  if (batch.empty()) return;
+  nn::set_threads(threads_);
+  const Catalog& catalog = Catalog::standard();
+  const int h = height(), w = width(), classes = model_->config().actions;
+  const size_t frame = static_cast<size_t>(h) * w * 3;
+  for (size_t begin = 0; begin < batch.size(); begin += max_batch_) {
+    const size_t n = std::min(batch.size() - begin, static_cast<size_t>(max_batch_));
+    frames_.resize(n * frame);
+    tokens_.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      const Observation& o = batch[begin + i];
+      if (!o.frame || !o.episode) throw std::invalid_argument("the learned policy needs each observation's frame and episode");
+      constexpr float scale = 1.0f / 255.0f;
+      float* dst = frames_.data() + i * frame;
+      for (size_t k = 0; k < frame; ++k) dst[k] = o.frame[k] * scale;
+      const auto& t = catalog.instruction(o.episode->instruction_id).tokens;
+      tokens_[i].assign(t.begin(), t.end());
+    }
+    model_->forward(frames_.data(), tokens_, FrameLayout::hwc);
+    const float* p = model_->probabilities();
+    for (size_t i = 0; i < n; ++i) actions[begin + i] = static_cast<Action>(argmax(p + i * classes, classes));
+  }
+}
+
+std::unique_ptr<LearnedPolicy> load_learned_policy(const std::string& checkpoint, int threads) {
+  return std::make_unique<LearnedPolicy>(load_model(checkpoint), threads);
+}
+
+}  // namespace raygate::train

@@ -1,0 +1,45 @@
+#pragma once
+// The learned policy: a trained network acting greedily in rollouts. act() sees many
+// episodes in lockstep and runs batched forwards (frames -> [B,H,W,3] floats / 255, the
+// instruction's token ids from the catalog), then takes the argmax action. Deterministic:
+// the same observations give the same actions (for a fixed thread count).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "generator/policy.hpp"
+#include "train/model.hpp"
+
+namespace raygate::train {
+
+class LearnedPolicy : public Policy {
+ public:
+  // `threads` >= 1 (0: every core); batches larger than `max_batch` are split, to bound
+  // activation memory (a 3x168x300 frame needs about 2 MB of activations).
+  explicit LearnedPolicy(std::unique_ptr<Model> model, int threads = 0, int max_batch = 64);
+
+  void act(const std::vector<Observation>& batch, std::vector<Action>& actions) override;
+  bool needs_frames() const override { return true; }
+  std::string name() const override;
+
+  // The frame size the network was built for: rollouts must render at this size.
+  int height() const { return model_->config().height; }
+  int width() const { return model_->config().width; }
+  const Model& model() const { return *model_; }
+
+ private:
+  std::unique_ptr<Model> model_;
+  int threads_;
+  int max_batch_;
+  std::vector<float> frames_;                 // [B, H, W, 3]
+  std::vector<std::vector<int>> tokens_;      // [B][words]
+};
+
+// The greedy policy of a checkpoint (any model kind, at its own image size). Throws
+// CheckpointError naming the file when it cannot be read.
+std::unique_ptr<LearnedPolicy> load_learned_policy(const std::string& checkpoint, int threads = 0);
+
+// Index of the largest of n values (the first on ties).
+int argmax(const float* values, int n);
+
+}  // namespace raygate::train

@@ -1,0 +1,103 @@
+#include "train/predict.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <stdexcept>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "train/batches.hpp"
+#include "train/checkpoint.hpp"
+#include "train/hdf5_handle.hpp"
+#include "train/learned_policy.hpp"
+#include "train/model_state.hpp"
+#include "train/nn/threads.hpp"
+
+namespace raygate::train {
+
+PredictResult predict(const PredictOptions& o) {
+  if (o.checkpoint.empty()) throw std::invalid_argument("no checkpoint given (--checkpoint)");
+  if (o.out.empty()) throw std::invalid_argument("no output file given (--out)");
+  if (o.batch < 1) throw std::invalid_argument("--batch must be at least 1");
+  if (o.threads < 0) throw std::invalid_argument("--threads must be at least 0 (0: every core)");
+  nn::set_threads(o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+
+  const Checkpoint ckpt = load_checkpoint(o.checkpoint);
+  TrainingData data(o.data);
+  require_image_size(o.checkpoint, ckpt, data.height(), data.width());
+  Model model(model_config_of(o.checkpoint, ckpt));
+  load_parameters(o.checkpoint, ckpt, model);
+  const bool ga = model.kind() == ModelKind::gated_attention;
+  const int classes = model.config().actions;
+  const int gates = model.conv_shape(2).out_channels;
+  const uint64_t n = data.num_states();
+
+  PredictResult result;
+  result.states = n;
+  result.shards = data.shards().size();
+  result.model_kind = ckpt.model_kind;
+  const std::string tmp = h5::temporary_path(o.out);
+  try {
+    h5::File f = h5::File::create(tmp);
+    f.create_float("probabilities", {n, static_cast<uint64_t>(classes)});
+    if (ga) f.create_float("attention", {n, static_cast<uint64_t>(gates)});
+    f.create_int32("shard", {n});
+    f.create_int32("row", {n});
+    f.create_int32("prediction", {n});
+    f.create_int32("oracle_action", {n});
+    // Reading overlaps the forward passes; HDF5 (built thread-safe) serialises the calls.
+    BatchStream stream(data, data.all_states(), o.batch, /*prefetch=*/true);
+    Batch b;
+    uint64_t first = 0;
+    size_t correct = 0;
+    std::vector<int32_t> shard, row, prediction, oracle;
+    while (stream.next(b)) {
+      model.forward(b.images.data(), b.tokens, FrameLayout::hwc);
+      shard.resize(b.size);
+      row.resize(b.size);
+      prediction.resize(b.size);
+      oracle.resize(b.size);
+      for (int i = 0; i < b.size; ++i) {
+        shard[i] = static_cast<int32_t>(b.states[i].shard);
+        row[i] = static_cast<int32_t>(b.states[i].row);
+        prediction[i] = argmax(model.probabilities() + static_cast<size_t>(i) * classes, classes);
+        oracle[i] = b.labels[i];
+        correct += prediction[i] == oracle[i];
+      }
+      f.write_float_rows("probabilities", first, b.size, model.probabilities());
+      if (ga) f.write_float_rows("attention", first, b.size, model.attention());
+      f.write_int32_rows("shard", first, b.size, shard.data());
+      f.write_int32_rows("row", first, b.size, row.data());
+      f.write_int32_rows("prediction", first, b.size, prediction.data());
+      f.write_int32_rows("oracle_action", first, b.size, oracle.data());
+      first += b.size;
+      if (o.progress && isatty(2))
+        std::fprintf(stderr, "\r\033[Kpredict: %llu/%llu states", static_cast<unsigned long long>(first),
+                     static_cast<unsigned long long>(n));
+    }
+    nlohmann::json shards = nlohmann::json::array();
+    for (const auto& s : data.shards()) shards.push_back(s.path());
+    f.write_string_attr(f.id(), "shards", shards.dump());
+    f.write_string_attr(f.id(), "checkpoint", o.checkpoint);
+    f.write_string_attr(f.id(), "model_kind", ckpt.model_kind);
+    f.write_int_attr(f.id(), "checkpoint_epoch", ckpt.epoch);
+    f.write_int_attr(f.id(), "states", static_cast<int64_t>(n));
+    f.write_string_attr(f.id(), "tool_version", RAYGATE_VERSION);
+    f.close();
+    h5::fsync_file(tmp);
+    h5::rename_over(tmp, o.out);
+    result.accuracy = n ? static_cast<double>(correct) / static_cast<double>(n) : 0;
+  } catch (...) {
+    std::remove(tmp.c_str());
+    throw;
+  }
+  if (o.progress)
+    std::fprintf(stderr, "%spredict: %zu states from %zu shards, action accuracy %.4f -> %s\n", isatty(2) ? "\r\033[K" : "",
+                 result.states, result.shards, result.accuracy, o.out.c_str());
+  return result;
+}
+
+}  // namespace raygate::train
