@@ -1,0 +1,73 @@
+// raygate eval: accuracy of a policy on maps from the evaluation seed streams.
+#include <cstdio>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "app/command.hpp"
+#include "app/env_flags.hpp"
+#include "eval/accuracy.hpp"
+#include "oracle/oracle.hpp"
+
+namespace raygate::app {
+namespace {
+
+struct EvalFlags {
+  std::string policy = "oracle", oracle = "direct", mode, split = "train";
+  long long episodes = 500, seed = 0;
+  int threads = 0, batch = 64;
+  bool json = false;
+  EnvFlags env;
+};
+
+// The one place that turns flags into the policy under evaluation (a --checkpoint flag
+// for the learned policy belongs here too).
+std::unique_ptr<Policy> make_policy(const EvalFlags& f, const EnvConfig& config) {
+  if (f.policy == "oracle") return std::make_unique<Oracle>(config, parse_oracle_variant(f.oracle));
+  throw std::runtime_error("unknown policy '" + f.policy + "' (expected oracle)");
+}
+
+void add_eval(CLI::App& root) {
+  auto f = std::make_shared<EvalFlags>();
+  auto* cmd = root.add_subcommand(
+      "eval",
+      "Accuracy of a policy over unseen maps: split train = multitask (MT-eval seed stream), split test = "
+      "zero-shot (ZSL-eval seed stream); never a training seed. Prints accuracy with a 95% Wilson interval, "
+      "mean episode length and how failures ended");
+  cmd->add_option("--policy", f->policy, "policy to evaluate: oracle")->capture_default_str();
+  cmd->add_option("--oracle", f->oracle, "oracle variant: direct | scan")->capture_default_str();
+  cmd->add_option("--mode", f->mode, "easy | medium | hard")->required();
+  cmd->add_option("--split", f->split, "train (MT: the 55 train instructions) | test (ZSL: the 15 test ones)")
+      ->capture_default_str();
+  cmd->add_option("--episodes", f->episodes, "number of episodes (the paper used 100)")->capture_default_str();
+  cmd->add_option("--seed", f->seed, "run seed in [0, 2^32)")->capture_default_str();
+  cmd->add_option("--threads", f->threads, "threads (0 = all cores)")->capture_default_str();
+  cmd->add_option("--batch", f->batch, "episodes stepped in lockstep")->capture_default_str();
+  cmd->add_flag("--json", f->json, "print one JSON object (keys accuracy, ci_low, ci_high, episodes, mean_length, "
+                                   "wrong_object_rate, timeout_rate, mode, split, policy)");
+  add_env_flags(*cmd, f->env);
+  cmd->callback([f] {
+    EvalOptions o;
+    o.config = env_config(f->env);
+    o.mode = parse_mode(f->mode);
+    o.split = parse_split(f->split);
+    o.episodes = positive_count(f->episodes, "--episodes");
+    if (o.episodes > kMaxEpisodesPerRun)
+      throw std::runtime_error("--episodes must be at most 2^24, got " + std::to_string(o.episodes));
+    o.seed = run_seed(f->seed);
+    o.threads = thread_count(f->threads);
+    o.batch_size = static_cast<int>(positive_count(f->batch, "--batch"));
+    auto policy = make_policy(*f, o.config);
+    // A network parallelises its own batched inference; true-state policies run batches in parallel.
+    o.parallelism = policy->needs_frames() ? RolloutParallelism::InsidePolicy : RolloutParallelism::Batches;
+    const AccuracyReport r = evaluate_accuracy(o, *policy);
+    if (f->json) std::printf("%s\n", r.to_json().dump().c_str());
+    else std::printf("%s", r.to_text().c_str());
+  });
+}
+
+}  // namespace
+
+RAYGATE_COMMAND("eval", add_eval);
+
+}  // namespace raygate::app

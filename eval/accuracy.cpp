@@ -1,0 +1,94 @@
+#include "eval/accuracy.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+namespace raygate {
+
+Interval wilson_interval(uint64_t successes, uint64_t trials, double z) {
+  if (trials == 0) return {0, 1};
+  if (successes > trials) throw std::invalid_argument("more successes than trials");
+  const double n = static_cast<double>(trials), p = successes / n, z2 = z * z;
+  const double centre = (p + z2 / (2 * n)) / (1 + z2 / n);
+  const double half = z / (1 + z2 / n) * std::sqrt(p * (1 - p) / n + z2 / (4 * n * n));
+  // Exact at the ends: 0 successes give low 0, all successes give high 1.
+  return {successes == 0 ? 0.0 : std::max(0.0, centre - half), successes == trials ? 1.0 : std::min(1.0, centre + half)};
+}
+
+SeedStream eval_stream(Split split) { return split == Split::Train ? SeedStream::MtEval : SeedStream::ZslEval; }
+
+EpisodeSource eval_episodes(const EvalOptions& o) {
+  const SeedStream stream = eval_stream(o.split);
+  return [config = o.config, mode = o.mode, split = o.split, seed = o.seed, stream](size_t i) {
+    return make_episode(config, mode, split, episode_seed(stream, seed, i));
+  };
+}
+
+AccuracyReport summarize(const std::vector<EpisodeResult>& results, const std::string& policy, Mode mode,
+                         Split split) {
+  AccuracyReport r;
+  r.policy = policy;
+  r.mode = to_string(mode);
+  r.split = to_string(split);
+  r.episodes = results.size();
+  uint64_t length = 0;
+  for (const auto& e : results) {
+    r.successes += e.outcome == Outcome::Success;
+    r.wrong_object += e.outcome == Outcome::WrongObject;
+    r.timeouts += e.outcome == Outcome::Timeout;
+    length += static_cast<uint64_t>(e.length);
+  }
+  const double n = r.episodes > 0 ? static_cast<double>(r.episodes) : 1;
+  r.accuracy = r.successes / n;
+  const Interval ci = wilson_interval(r.successes, r.episodes);
+  r.ci_low = ci.low;
+  r.ci_high = ci.high;
+  r.mean_length = length / n;
+  r.wrong_object_rate = r.wrong_object / n;
+  r.timeout_rate = r.timeouts / n;
+  return r;
+}
+
+nlohmann::json AccuracyReport::to_json() const {
+  return {{"accuracy", accuracy},       {"ci_low", ci_low},
+          {"ci_high", ci_high},         {"episodes", episodes},
+          {"successes", successes},     {"mean_length", mean_length},
+          {"wrong_object_rate", wrong_object_rate}, {"timeout_rate", timeout_rate},
+          {"mode", mode},               {"split", split},
+          {"policy", policy}};
+}
+
+std::string AccuracyReport::to_text() const {
+  char b[512];
+  std::snprintf(b, sizeof b,
+                "policy %s, mode %s, split %s (%s maps), %llu episodes\n"
+                "accuracy %.4f (95%% Wilson interval %.4f .. %.4f)\n"
+                "mean episode length %.2f actions\n"
+                "failures: wrong object %.4f, timeout %.4f\n",
+                policy.c_str(), mode.c_str(), split.c_str(), split == "train" ? "MT" : "ZSL",
+                static_cast<unsigned long long>(episodes), accuracy, ci_low, ci_high, mean_length,
+                wrong_object_rate, timeout_rate);
+  return b;
+}
+
+AccuracyReport evaluate_accuracy(const EvalOptions& o, Policy& policy, RolloutSink* sink, bool record_frames) {
+  o.config.validate();
+  if (o.episodes < 1 || o.episodes > kMaxEpisodesPerRun)
+    throw std::invalid_argument("episodes must be in [1, 2^24], got " + std::to_string(o.episodes));
+  if (o.seed >> 32) throw std::invalid_argument("seed must be below 2^32, got " + std::to_string(o.seed));
+  RolloutPolicies policies;
+  policies.acting = &policy;
+  RolloutOptions ro;
+  ro.batch_size = o.batch_size;
+  ro.threads = o.threads;
+  ro.parallelism = o.parallelism;
+  ro.record_steps = sink != nullptr;
+  ro.record_frames = sink != nullptr && record_frames;
+  const auto results = run_rollouts(o.config, o.episodes, eval_episodes(o), policies, ro, sink);
+  return summarize(results, policy.name(), o.mode, o.split);
+}
+
+}  // namespace raygate
