@@ -1,0 +1,352 @@
+// The accuracy table: paper numbers, cell records, the preset format, and the writers
+// (Markdown in the paper's layout, CSV, JSON, learning-curve PNG).
+#include "eval/table.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "eval/plot.hpp"
+
+namespace raygate::eval {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// ---------------------------------------------------------------------------------------
+// The paper's Table 1 (imitation learning), MT / ZSL (SPEC.md).
+
+std::optional<PaperCell> paper_number(const std::string& algo, const std::string& model,
+                                      const std::string& mode) {
+  static const std::map<std::string, std::map<std::string, PaperCell>> table = {
+      {"bc concat", {{"easy", {0.86, 0.71}}, {"medium", {0.23, 0.15}}, {"hard", {0.20, 0.15}}}},
+      {"bc ga", {{"easy", {0.97, 0.81}}, {"medium", {0.30, 0.23}}, {"hard", {0.36, 0.29}}}},
+      {"dagger concat", {{"easy", {0.92, 0.73}}, {"medium", {0.45, 0.23}}, {"hard", {0.19, 0.13}}}},
+      {"dagger ga", {{"easy", {0.94, 0.85}}, {"medium", {0.55, 0.40}}, {"hard", {0.29, 0.30}}}},
+  };
+  auto row = table.find(algo + " " + model);
+  if (row == table.end()) return std::nullopt;
+  auto cell = row->second.find(mode);
+  if (cell == row->second.end()) return std::nullopt;
+  return cell->second;
+}
+
+std::string row_name(const std::string& algo, const std::string& model) {
+  std::string a = algo == "bc" ? "BC" : algo == "dagger" ? "DAgger" : algo;
+  std::string m = model == "ga" ? "GA" : model == "concat" ? "Concat" : model;
+  return a + " " + m;
+}
+
+// ---------------------------------------------------------------------------------------
+// Records.
+
+json to_json(const Score& s) {
+  return {{"episodes", s.episodes}, {"successes", s.successes}, {"accuracy", s.accuracy},
+          {"ci_low", s.low}, {"ci_high", s.high}};
+}
+
+Score score_from_json(const json& j) {
+  Score s;
+  s.episodes = j.at("episodes").get<int>();
+  s.successes = j.at("successes").get<int>();
+  s.accuracy = j.at("accuracy").get<double>();
+  s.low = j.at("ci_low").get<double>();
+  s.high = j.at("ci_high").get<double>();
+  return s;
+}
+
+json to_json(const CellResult& c) {
+  json j = {{"algo", c.algo}, {"model", c.model}, {"mode", c.mode}, {"mt", to_json(c.mt)},
+            {"zsl", to_json(c.zsl)}, {"curve", c.curve}, {"wall_seconds", c.wall_seconds},
+            {"run_dir", c.run_dir}};
+  if (auto p = paper_number(c.algo, c.model, c.mode)) j["paper"] = {{"mt", p->mt}, {"zsl", p->zsl}};
+  return j;
+}
+
+CellResult cell_from_json(const json& j) {
+  CellResult c;
+  c.algo = j.at("algo").get<std::string>();
+  c.model = j.at("model").get<std::string>();
+  c.mode = j.at("mode").get<std::string>();
+  c.mt = score_from_json(j.at("mt"));
+  c.zsl = score_from_json(j.at("zsl"));
+  c.curve = j.at("curve").get<std::vector<double>>();
+  c.wall_seconds = j.value("wall_seconds", 0.0);
+  c.run_dir = j.value("run_dir", std::string());
+  return c;
+}
+
+// ---------------------------------------------------------------------------------------
+// Writers.
+
+namespace {
+
+std::string fixed(double v, int decimals = 2) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  return buf;
+}
+
+std::string with_interval(const Score& s) {
+  if (s.episodes == 0) return "n/a";
+  return fixed(s.accuracy) + " [" + fixed(s.low) + ", " + fixed(s.high) + "]";
+}
+
+const CellResult* find_cell(const TableResult& t, const std::string& algo, const std::string& model,
+                            const std::string& mode) {
+  for (const CellResult& c : t.cells)
+    if (c.algo == algo && c.model == model && c.mode == mode) return &c;
+  return nullptr;
+}
+
+// Rows in the paper's order, limited to the algorithms and models present.
+std::vector<std::pair<std::string, std::string>> rows_of(const TableResult& t) {
+  std::vector<std::pair<std::string, std::string>> rows;
+  for (const char* algo : {"bc", "dagger"})
+    for (const char* model : {"concat", "ga"})
+      for (const CellResult& c : t.cells)
+        if (c.algo == algo && c.model == model) {
+          rows.emplace_back(algo, model);
+          break;
+        }
+  return rows;
+}
+
+void write_atomically(const fs::path& path, const std::string& content) {
+  fs::path tmp = path;
+  tmp += ".tmp-" + std::to_string(getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << content;
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw std::runtime_error("cannot write " + path.string());
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw std::runtime_error("cannot write " + path.string() + ": " + ec.message());
+  }
+}
+
+}  // namespace
+
+std::string to_markdown(const TableResult& t) {
+  std::ostringstream md;
+  md << "# Accuracy: " << t.name << "\n\n";
+  md << "Share of episodes reaching the correct object within T = 30 steps, with 95% Wilson "
+        "intervals, over "
+     << t.eval_episodes
+     << " episodes per cell and split. MT: train instructions on MT-eval maps; ZSL: the 15 "
+        "test instructions on ZSL-eval maps. *paper*: Chaplot et al. 2018, Table 1 "
+        "(imitation learning, 100 episodes, ViZDoom).\n\n";
+  if (!t.command.empty()) md << "Command: `" << t.command << "`\n\n";
+
+  md << "| model |";
+  for (const std::string& mode : t.modes) md << " " << mode << " MT | " << mode << " ZSL | paper " << mode << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < t.modes.size(); ++i) md << "---|---|---|";
+  md << "\n";
+  for (auto& [algo, model] : rows_of(t)) {
+    md << "| " << row_name(algo, model) << " |";
+    for (const std::string& mode : t.modes) {
+      const CellResult* c = find_cell(t, algo, model, mode);
+      auto p = paper_number(algo, model, mode);
+      md << " " << (c ? with_interval(c->mt) : "-") << " | " << (c ? with_interval(c->zsl) : "-") << " | "
+         << (p ? fixed(p->mt) + " / " + fixed(p->zsl) : "-") << " |";
+    }
+    md << "\n";
+  }
+  if (!t.oracle.empty()) {
+    std::string variant = t.oracle.front().variant;
+    md << "| Oracle (" << variant << ", upper bound) |";
+    for (const std::string& mode : t.modes) {
+      const OracleRow* o = nullptr;
+      for (const OracleRow& r : t.oracle)
+        if (r.mode == mode) o = &r;
+      md << " " << (o ? with_interval(o->mt) : "-") << " | " << (o ? with_interval(o->zsl) : "-") << " | - |";
+    }
+    md << "\n";
+  }
+
+  // What the targets ask, computed from the numbers above.
+  md << "\nChecks:\n\n";
+  int at_least = 0, compared = 0;
+  for (const CellResult& c : t.cells)
+    if (auto p = paper_number(c.algo, c.model, c.mode)) {
+      compared += 2;
+      at_least += (c.mt.accuracy >= p->mt) + (c.zsl.accuracy >= p->zsl);
+    }
+  md << "- at least the paper's number: " << at_least << " of " << compared << " cell splits\n";
+  for (const std::string& mode : t.modes)
+    for (const char* algo : {"bc", "dagger"}) {
+      const CellResult* ga = find_cell(t, algo, "ga", mode);
+      const CellResult* concat = find_cell(t, algo, "concat", mode);
+      if (!ga || !concat) continue;
+      md << "- " << row_name(algo, "") << "GA vs Concat, " << mode << ": MT " << fixed(ga->mt.accuracy)
+         << (ga->mt.accuracy > concat->mt.accuracy ? " > " : " <= ") << fixed(concat->mt.accuracy) << ", ZSL "
+         << fixed(ga->zsl.accuracy) << (ga->zsl.accuracy > concat->zsl.accuracy ? " > " : " <= ")
+         << fixed(concat->zsl.accuracy) << "\n";
+    }
+  if (t.wall_seconds > 0) md << "\nWall time of this run: " << fixed(t.wall_seconds / 60, 1) << " min";
+  double cells_seconds = 0;
+  for (const CellResult& c : t.cells) cells_seconds += c.wall_seconds;
+  if (cells_seconds > 0) md << (t.wall_seconds > 0 ? "; " : "\n") << "cells' own time (summed over resumes): "
+                            << fixed(cells_seconds / 60, 1) << " min";
+  if (t.wall_seconds > 0 || cells_seconds > 0) md << ".\n";
+  return md.str();
+}
+
+std::string to_csv(const TableResult& t) {
+  std::ostringstream csv;
+  csv << "algo,model,mode,split,episodes,successes,accuracy,ci_low,ci_high,paper\n";
+  auto row = [&](const std::string& algo, const std::string& model, const std::string& mode,
+                 const char* split, const Score& s, std::optional<double> paper) {
+    csv << algo << "," << model << "," << mode << "," << split << "," << s.episodes << "," << s.successes << ","
+        << fixed(s.accuracy, 4) << "," << fixed(s.low, 4) << "," << fixed(s.high, 4) << ","
+        << (paper ? fixed(*paper, 2) : "") << "\n";
+  };
+  for (auto& [algo, model] : rows_of(t))
+    for (const std::string& mode : t.modes)
+      if (const CellResult* c = find_cell(t, algo, model, mode)) {
+        auto p = paper_number(algo, model, mode);
+        row(algo, model, mode, "mt", c->mt, p ? std::optional<double>(p->mt) : std::nullopt);
+        row(algo, model, mode, "zsl", c->zsl, p ? std::optional<double>(p->zsl) : std::nullopt);
+      }
+  for (const OracleRow& o : t.oracle) {
+    row("oracle", o.variant, o.mode, "mt", o.mt, std::nullopt);
+    row("oracle", o.variant, o.mode, "zsl", o.zsl, std::nullopt);
+  }
+  return csv.str();
+}
+
+json to_json(const TableResult& t) {
+  json cells = json::array(), oracle = json::array();
+  for (const CellResult& c : t.cells) cells.push_back(to_json(c));
+  for (const OracleRow& o : t.oracle)
+    oracle.push_back({{"mode", o.mode}, {"variant", o.variant}, {"mt", to_json(o.mt)}, {"zsl", to_json(o.zsl)}});
+  return {{"name", t.name}, {"command", t.command}, {"eval_episodes", t.eval_episodes}, {"modes", t.modes},
+          {"cells", cells}, {"oracle", oracle}, {"wall_seconds", t.wall_seconds}};
+}
+
+void write_table(const std::string& dir, const TableResult& t) {
+  fs::create_directories(dir);
+  write_atomically(fs::path(dir) / "accuracy.md", to_markdown(t));
+  write_atomically(fs::path(dir) / "accuracy.csv", to_csv(t));
+  write_atomically(fs::path(dir) / "accuracy.json", to_json(t).dump(2) + "\n");
+
+  std::vector<Series> series;
+  for (auto& [algo, model] : rows_of(t))
+    for (const std::string& mode : t.modes)
+      if (const CellResult* c = find_cell(t, algo, model, mode); c && !c->curve.empty()) {
+        Series s;
+        s.label = row_name(algo, model) + (t.modes.size() > 1 ? " " + mode : "");
+        for (size_t r = 0; r < c->curve.size(); ++r) {
+          s.x.push_back(static_cast<double>(r + 1));
+          s.y.push_back(c->curve[r]);
+        }
+        series.push_back(std::move(s));
+      }
+  PlotOptions o;
+  o.title = "MT accuracy after each round: " + t.name;
+  fs::path png = fs::path(dir) / "learning_curve.png";
+  fs::path tmp = fs::path(dir) / ("learning_curve.tmp-" + std::to_string(getpid()) + ".png");
+  write_plot(tmp.string(), series, o);
+  fs::rename(tmp, png);
+}
+
+// ---------------------------------------------------------------------------------------
+// Presets.
+
+void ExperimentConfig::validate() const {
+  auto fail = [&](const std::string& what) { throw std::invalid_argument("experiment '" + name + "': " + what); };
+  auto check_members = [&](const char* key, const std::vector<std::string>& v, std::set<std::string> allowed) {
+    if (v.empty()) fail(std::string(key) + " is empty");
+    std::set<std::string> seen;
+    for (const std::string& s : v) {
+      if (!allowed.count(s)) fail(std::string(key) + " has unknown value '" + s + "'");
+      if (!seen.insert(s).second) fail(std::string(key) + " lists '" + s + "' twice");
+    }
+  };
+  check_members("algos", algos, {"bc", "dagger"});
+  check_members("models", models, {"concat", "ga"});
+  check_members("modes", modes, {"easy", "medium", "hard"});
+  if (rounds < 1) fail("rounds must be at least 1");
+  if (episodes_per_round < 1) fail("episodes_per_round must be at least 1");
+  if (epochs < 0) fail("epochs must not be negative");
+  if (eval_episodes < 1) fail("eval_episodes must be at least 1");
+  if (curve_eval_episodes < 0) fail("curve_eval_episodes must not be negative");
+  if (seed >= (uint64_t{1} << 32)) fail("seed must be below 2^32");
+  if (oracle != "direct" && oracle != "scan") fail("oracle must be direct or scan, not '" + oracle + "'");
+  if (batch < 1) fail("batch must be at least 1");
+  if (!(lr > 0) || !std::isfinite(lr)) fail("lr must be a positive number");
+  if (loss != "huber" && loss != "cross_entropy") fail("loss must be huber or cross_entropy, not '" + loss + "'");
+  env.validate();
+}
+
+json ExperimentConfig::to_json() const {
+  return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
+          {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
+          {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle}, {"batch", batch},
+          {"lr", lr}, {"loss", loss}, {"env", env.to_json()}};
+}
+
+ExperimentConfig ExperimentConfig::from_json(const json& j) {
+  if (!j.is_object()) throw std::invalid_argument("experiment config must be a JSON object");
+  ExperimentConfig c;
+  static const std::set<std::string> keys = {"name", "description", "algos", "models", "modes", "rounds",
+                                             "episodes_per_round", "epochs", "eval_episodes",
+                                             "curve_eval_episodes", "seed", "oracle", "batch", "lr", "loss",
+                                             "env", "expected_minutes"};
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key '" + it.key() + "'");
+  try {
+    c.name = j.value("name", c.name);
+    c.algos = j.value("algos", c.algos);
+    c.models = j.value("models", c.models);
+    c.modes = j.value("modes", c.modes);
+    c.rounds = j.value("rounds", c.rounds);
+    c.episodes_per_round = j.value("episodes_per_round", c.episodes_per_round);
+    c.epochs = j.value("epochs", c.epochs);
+    c.eval_episodes = j.value("eval_episodes", c.eval_episodes);
+    c.curve_eval_episodes = j.value("curve_eval_episodes", c.curve_eval_episodes);
+    c.seed = j.value("seed", c.seed);
+    c.oracle = j.value("oracle", c.oracle);
+    c.batch = j.value("batch", c.batch);
+    c.lr = j.value("lr", c.lr);
+    c.loss = j.value("loss", c.loss);
+  } catch (const json::exception& e) {
+    throw std::invalid_argument(std::string("experiment config: ") + e.what());
+  }
+  if (j.contains("env")) c.env = EnvConfig::from_json(j.at("env"));
+  c.validate();
+  return c;
+}
+
+ExperimentConfig ExperimentConfig::load(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read experiment config " + path);
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::exception& e) {
+    throw std::runtime_error(path + ": not valid JSON: " + e.what());
+  }
+  try {
+    return from_json(j);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": " + e.what());
+  }
+}
+
+}  // namespace raygate::eval

@@ -1,0 +1,98 @@
+#pragma once
+// The paper's accuracy table (Table 1, imitation learning): a grid of cells
+// (algorithm x model x mode), each trained by the BC/DAgger loop and evaluated on MT (train
+// instructions, MT-eval maps) and ZSL (test instructions, ZSL-eval maps), plus the oracle's
+// accuracy per mode as an upper bound. Writers give Markdown (our numbers with 95% Wilson
+// intervals, the paper's beside them), CSV, JSON and the learning-curve PNG.
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "generator/config.hpp"
+
+namespace raygate::eval {
+
+// An accuracy over episodes with its 95% Wilson interval.
+struct Score {
+  int episodes = 0;
+  int successes = 0;
+  double accuracy = 0, low = 0, high = 0;
+};
+nlohmann::json to_json(const Score& s);
+Score score_from_json(const nlohmann::json& j);
+
+// The paper's Table 1 number for a cell: MT and ZSL accuracy, or nullopt when the paper has
+// none (an unknown algorithm, model or mode).
+struct PaperCell {
+  double mt = 0, zsl = 0;
+};
+std::optional<PaperCell> paper_number(const std::string& algo, const std::string& model,
+                                      const std::string& mode);
+
+struct CellResult {
+  std::string algo;   // "bc" | "dagger"
+  std::string model;  // "concat" | "ga"
+  std::string mode;   // "easy" | "medium" | "hard"
+  Score mt, zsl;
+  std::vector<double> curve;  // MT accuracy after each round (round 1..R)
+  double wall_seconds = 0;    // training + evaluation time of the cell (summed over resumes)
+  std::string run_dir;
+};
+nlohmann::json to_json(const CellResult& c);
+CellResult cell_from_json(const nlohmann::json& j);
+
+struct OracleRow {
+  std::string mode;
+  std::string variant;  // "direct" | "scan"
+  Score mt, zsl;
+};
+
+struct TableResult {
+  std::string name;             // the experiment's name
+  std::string command;          // the command that produced it, for the Markdown header
+  int eval_episodes = 0;
+  std::vector<std::string> modes;  // column order
+  std::vector<CellResult> cells;
+  std::vector<OracleRow> oracle;
+  double wall_seconds = 0;
+};
+
+// "BC Concat", "DAgger GA": the paper's row names.
+std::string row_name(const std::string& algo, const std::string& model);
+
+std::string to_markdown(const TableResult& t);
+std::string to_csv(const TableResult& t);
+nlohmann::json to_json(const TableResult& t);
+// Writes accuracy.md, accuracy.csv, accuracy.json and learning_curve.png into dir
+// (created if missing); each file atomically (temporary sibling, then rename).
+void write_table(const std::string& dir, const TableResult& t);
+
+// An experiment preset (data/experiments/NAME.json). Every key is documented in
+// docs/experiments.md; unknown keys are an error, missing keys keep these defaults.
+struct ExperimentConfig {
+  std::string name = "experiment";
+  std::vector<std::string> algos{"bc", "dagger"};
+  std::vector<std::string> models{"concat", "ga"};
+  std::vector<std::string> modes{"easy"};
+  int rounds = 4;
+  int episodes_per_round = 100;
+  int epochs = 10;
+  int eval_episodes = 100;        // per cell and split, at the end
+  int curve_eval_episodes = 100;  // MT episodes after each round (0: no curve)
+  uint64_t seed = 1;              // run seed (train maps) and evaluation seed
+  std::string oracle = "direct";  // oracle variant: labels and the upper-bound row
+  int batch = 32;
+  double lr = 7e-4;
+  std::string loss = "huber";
+  EnvConfig env;                  // image size etc.; default: the paper's 300x168
+
+  void validate() const;  // throws std::invalid_argument naming the bad key
+  nlohmann::json to_json() const;
+  static ExperimentConfig from_json(const nlohmann::json& j);
+  static ExperimentConfig load(const std::string& path);  // throws naming the file
+};
+
+}  // namespace raygate::eval

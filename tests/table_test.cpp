@@ -1,0 +1,167 @@
+// The accuracy table's writers (Markdown in the paper's layout with intervals and the
+// paper's numbers, CSV, JSON, the learning-curve PNG) and the experiment presets.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "eval/plot.hpp"
+#include "eval/table.hpp"
+
+namespace raygate::eval {
+namespace {
+
+namespace fs = std::filesystem;
+
+Score score(int successes, int episodes, double low, double high) {
+  return {episodes, successes, static_cast<double>(successes) / episodes, low, high};
+}
+
+TableResult sample_table() {
+  TableResult t;
+  t.name = "unit";
+  t.command = "raygate table --config unit.json --out results";
+  t.eval_episodes = 100;
+  t.modes = {"easy"};
+  // Inserted out of the paper's order: the writers must sort rows.
+  t.cells.push_back({"dagger", "ga", "easy", score(96, 100, 0.9016, 0.9843), score(88, 100, 0.8018, 0.9282),
+                     {0.5, 0.8, 0.9, 0.96}, 120, "cells/dagger-ga-easy"});
+  t.cells.push_back({"bc", "concat", "easy", score(80, 100, 0.7112, 0.8666), score(60, 100, 0.5020, 0.6906),
+                     {0.4, 0.6, 0.7, 0.8}, 100, "cells/bc-concat-easy"});
+  t.oracle.push_back({"easy", "direct", score(100, 100, 0.9630, 1.0), score(100, 100, 0.9630, 1.0)});
+  return t;
+}
+
+std::vector<std::string> lines_of(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream in(s);
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+TEST(TableTest, PaperNumbersMatchTable1) {
+  auto p = paper_number("dagger", "ga", "easy");
+  ASSERT_TRUE(p);
+  EXPECT_DOUBLE_EQ(p->mt, 0.94);
+  EXPECT_DOUBLE_EQ(p->zsl, 0.85);
+  EXPECT_DOUBLE_EQ(paper_number("bc", "concat", "hard")->zsl, 0.15);
+  EXPECT_DOUBLE_EQ(paper_number("bc", "ga", "medium")->mt, 0.30);
+  EXPECT_FALSE(paper_number("a3c", "ga", "easy"));
+  EXPECT_FALSE(paper_number("bc", "ga", "extreme"));
+  EXPECT_EQ(row_name("dagger", "concat"), "DAgger Concat");
+}
+
+TEST(TableTest, MarkdownHasThePaperLayout) {
+  std::string md = to_markdown(sample_table());
+  std::vector<std::string> lines = lines_of(md);
+  auto header = std::find_if(lines.begin(), lines.end(), [](const std::string& l) { return l.rfind("| model |", 0) == 0; });
+  ASSERT_NE(header, lines.end());
+  EXPECT_EQ(*header, "| model | easy MT | easy ZSL | paper easy |");
+  EXPECT_EQ(*(header + 1), "|---|---|---|---|");
+  // Paper order (BC before DAgger), our number with its interval, the paper's beside it.
+  EXPECT_EQ(*(header + 2), "| BC Concat | 0.80 [0.71, 0.87] | 0.60 [0.50, 0.69] | 0.86 / 0.71 |");
+  EXPECT_EQ(*(header + 3), "| DAgger GA | 0.96 [0.90, 0.98] | 0.88 [0.80, 0.93] | 0.94 / 0.85 |");
+  EXPECT_EQ(*(header + 4), "| Oracle (direct, upper bound) | 1.00 [0.96, 1.00] | 1.00 [0.96, 1.00] | - |");
+  EXPECT_NE(md.find("Command: `raygate table --config unit.json --out results`"), std::string::npos);
+  EXPECT_NE(md.find("at least the paper's number: 2 of 4 cell splits"), std::string::npos);
+}
+
+TEST(TableTest, MarkdownCoversSeveralModes) {
+  TableResult t = sample_table();
+  t.modes = {"easy", "hard"};
+  t.cells.push_back({"dagger", "ga", "hard", score(30, 100, 0.2, 0.4), score(25, 100, 0.2, 0.3), {}, 0, ""});
+  t.cells.push_back({"dagger", "concat", "hard", score(20, 100, 0.1, 0.3), score(10, 100, 0.05, 0.2), {}, 0, ""});
+  std::string md = to_markdown(t);
+  EXPECT_NE(md.find("| model | easy MT | easy ZSL | paper easy | hard MT | hard ZSL | paper hard |"), std::string::npos);
+  // A missing cell prints "-"; the paper's number is still there.
+  EXPECT_NE(md.find("| BC Concat | 0.80 [0.71, 0.87] | 0.60 [0.50, 0.69] | 0.86 / 0.71 | - | - | 0.20 / 0.15 |"),
+            std::string::npos);
+  EXPECT_NE(md.find("| DAgger Concat | - | - | 0.92 / 0.73 | 0.20 [0.10, 0.30] | 0.10 [0.05, 0.20] | 0.19 / 0.13 |"),
+            std::string::npos);
+  EXPECT_NE(md.find("DAgger GA vs Concat, hard: MT 0.30 > 0.20, ZSL 0.25 > 0.10"), std::string::npos);
+}
+
+TEST(TableTest, CsvHasOneRowPerCellAndSplit) {
+  std::vector<std::string> lines = lines_of(to_csv(sample_table()));
+  ASSERT_EQ(lines.size(), 7u);
+  EXPECT_EQ(lines[0], "algo,model,mode,split,episodes,successes,accuracy,ci_low,ci_high,paper");
+  EXPECT_EQ(lines[1], "bc,concat,easy,mt,100,80,0.8000,0.7112,0.8666,0.86");
+  EXPECT_EQ(lines[2], "bc,concat,easy,zsl,100,60,0.6000,0.5020,0.6906,0.71");
+  EXPECT_EQ(lines[3], "dagger,ga,easy,mt,100,96,0.9600,0.9016,0.9843,0.94");
+  EXPECT_EQ(lines[5], "oracle,direct,easy,mt,100,100,1.0000,0.9630,1.0000,");
+}
+
+TEST(TableTest, JsonRoundTripsCells) {
+  nlohmann::json j = to_json(sample_table());
+  ASSERT_EQ(j["cells"].size(), 2u);
+  CellResult c = cell_from_json(j["cells"][0]);
+  EXPECT_EQ(c.algo, "dagger");
+  EXPECT_EQ(c.mt.successes, 96);
+  EXPECT_DOUBLE_EQ(c.mt.low, 0.9016);
+  EXPECT_EQ(c.curve.size(), 4u);
+  EXPECT_DOUBLE_EQ(j["cells"][0]["paper"]["zsl"].get<double>(), 0.85);
+  EXPECT_EQ(j["oracle"][0]["mt"]["accuracy"].get<double>(), 1.0);
+}
+
+TEST(TableTest, WritesAllFourFiles) {
+  fs::path dir = fs::temp_directory_path() / ("raygate_table_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  write_table(dir.string(), sample_table());
+  for (const char* f : {"accuracy.md", "accuracy.csv", "accuracy.json", "learning_curve.png"})
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  cv::Mat png = cv::imread((dir / "learning_curve.png").string());
+  EXPECT_EQ(png.cols, 900);
+  EXPECT_EQ(png.rows, 560);
+  std::ifstream md(dir / "accuracy.md");
+  std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text, to_markdown(sample_table()));
+  for (auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST(PlotTest, DrawsSeriesInTheirColours) {
+  Series a{"a", {1, 2, 3, 4}, {0.2, 0.4, 0.6, 0.8}};
+  Series b{"b", {1, 2, 3, 4}, {0.9, 0.9, 0.9, 0.9}};
+  PlotOptions o;
+  cv::Mat img = plot_lines({a, b}, o);
+  ASSERT_EQ(img.size(), cv::Size(900, 560));
+  auto count = [&](cv::Vec3b c) {
+    int n = 0;
+    for (int y = 0; y < img.rows; ++y)
+      for (int x = 0; x < img.cols; ++x) n += img.at<cv::Vec3b>(y, x) == c;
+    return n;
+  };
+  EXPECT_GT(count({180, 119, 31}), 200);  // series a: the palette's first colour
+  EXPECT_GT(count({14, 127, 255}), 200);  // series b: the second
+  EXPECT_THROW(plot_lines({Series{"bad", {1, 2}, {1}}}, o), std::invalid_argument);
+  std::vector<double> ticks = nice_ticks(0, 1, 5);
+  EXPECT_EQ(ticks.size(), 6u);
+  EXPECT_DOUBLE_EQ(ticks[1], 0.2);
+  EXPECT_EQ(nice_ticks(1, 4, 8), (std::vector<double>{1, 1.5, 2, 2.5, 3, 3.5, 4}));
+}
+
+TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
+  for (const char* name : {"small", "full"}) {
+    ExperimentConfig c = ExperimentConfig::load(std::string(RAYGATE_SOURCE_DIR) + "/data/experiments/" + name + ".json");
+    EXPECT_EQ(c.name, name);
+    EXPECT_EQ(c.algos.size(), 2u);
+    EXPECT_EQ(c.models.size(), 2u);
+  }
+  EXPECT_THROW(ExperimentConfig::from_json({{"rounds", 0}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"modes", {"easy", "extreme"}}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"epoch", 3}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"lr", -1}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::load("/nonexistent/x.json"), std::runtime_error);
+  ExperimentConfig c = ExperimentConfig::from_json({{"env", {{"width", 75}, {"height", 42}}}, {"rounds", 2}});
+  EXPECT_EQ(c.env.width, 75);
+  EXPECT_EQ(c.rounds, 2);
+  EXPECT_EQ(ExperimentConfig::from_json(c.to_json()).to_json(), c.to_json());
+}
+
+}  // namespace
+}  // namespace raygate::eval
