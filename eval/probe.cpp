@@ -76,7 +76,8 @@ ProbeFit fit_probe(const std::vector<std::vector<double>>& x, const std::vector<
     for (size_t d = 0; d < dims; ++d) mean[d] += row[d] / n;
   for (const auto& row : x)
     for (size_t d = 0; d < dims; ++d) sd[d] += (row[d] - mean[d]) * (row[d] - mean[d]) / n;
-  for (double& s : sd) s = options.standardise ? std::sqrt(s) : (s > 0 ? 1.0 : 0.0);
+  // Variance below 1e-18 is rounding of a constant dimension, not signal.
+  for (double& s : sd) s = s < 1e-18 ? 0.0 : options.standardise ? std::sqrt(s) : 1.0;
   std::vector<std::vector<double>> z(x.size(), std::vector<double>(dims));
   for (size_t i = 0; i < x.size(); ++i)
     for (size_t d = 0; d < dims; ++d) z[i][d] = sd[d] > 1e-12 ? (x[i][d] - mean[d]) / sd[d] : 0.0;
