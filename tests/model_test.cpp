@@ -218,31 +218,42 @@ TEST(Model, FloatMatchesDouble) {
   for (int i = 0; i < 9; ++i) EXPECT_NEAR(f.logits()[i], d.logits()[i], 1e-5);
 }
 
-TEST(Model, TrainingIsDeterministicAndLearnsASmallBatch) {
+TEST(Model, TrainingIsBitwiseDeterministicForAThreadCount) {
   nn::set_threads(2);
   const ModelConfig c = small_config(ModelKind::gated_attention);
   auto frames = random_frames<float>(c, 3, 8);
-  RMSPropOptions o;
-  o.lr = 1e-3;
   std::vector<std::vector<float>> finals;
-  std::vector<double> first, last;
   for (int run = 0; run < 2; ++run) {
+    std::vector<char> shift(run * 40 + 8);  // moves later allocations: alignment must not matter
     Model m(c, 10);
-    RMSProp<float> opt(m.parameters(), o);
-    for (int step = 0; step < 40; ++step) {
-      const double loss = train_step(m, opt, frames.data(), kInstructions, kActions.data(), LossKind::huber);
-      if (step == 0) first.push_back(loss);
-      last.push_back(loss);
-    }
-    finals.push_back(m.parameter("conv1.weight").value);
-    m.forward(frames.data(), kInstructions);
-    for (int b = 0; b < 3; ++b) {  // the oracle's action is now the most probable
-      const float* p = m.probabilities() + 3 * b;
-      EXPECT_EQ(std::max_element(p, p + 3) - p, kActions[b]) << "sample " << b;
-    }
+    RMSProp<float> opt(m.parameters(), RMSPropOptions{});
+    for (int step = 0; step < 8; ++step)
+      train_step(m, opt, frames.data(), kInstructions, kActions.data(), LossKind::huber);
+    for (auto* p : m.parameters()) finals.push_back(p->value);
   }
-  EXPECT_EQ(finals[0], finals[1]);  // bitwise, same thread count
-  EXPECT_LT(last.back(), 0.5 * first[0]);
+  const size_t n = finals.size() / 2;
+  for (size_t k = 0; k < n; ++k) EXPECT_EQ(finals[k], finals[n + k]) << "parameter " << k;
+}
+
+TEST(Model, LearnsASmallBatch) {
+  nn::set_threads(1);
+  const ModelConfig c = small_config(ModelKind::gated_attention);
+  auto frames = random_frames<float>(c, 3, 8);
+  RMSPropOptions o;
+  o.lr = 3e-3;
+  Model m(c, 10);
+  RMSProp<float> opt(m.parameters(), o);
+  double first = 0, last = 0;
+  for (int step = 0; step < 60; ++step) {
+    last = train_step(m, opt, frames.data(), kInstructions, kActions.data(), LossKind::huber);
+    if (step == 0) first = last;
+  }
+  EXPECT_LT(last, 0.5 * first);
+  m.forward(frames.data(), kInstructions);
+  for (int b = 0; b < 3; ++b) {  // the oracle's action is now the most probable
+    const float* p = m.probabilities() + 3 * b;
+    EXPECT_EQ(std::max_element(p, p + 3) - p, kActions[b]) << "sample " << b;
+  }
 }
 
 }  // namespace

@@ -3,18 +3,13 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include <Eigen/Core>
 #include <omp.h>
 
+#include "train/nn/gemm.hpp"
 #include "train/nn/relu.hpp"
 #include "train/nn/threads.hpp"
 
 namespace raygate::train::nn {
-
-template <class T>
-using RowMap = Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
-template <class T>
-using ConstRowMap = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
 
 void Conv2dShape::validate(const std::string& name) const {
   if (in_channels < 1 || out_channels < 1 || kernel < 1 || stride < 1)
@@ -94,11 +89,11 @@ void Conv2d<T>::forward_rows(const T* in, T* out, Scratch& s, int p0, int p1) co
   const int K = shape_.patch(), Co = shape_.out_channels, rows = p1 - p0;
   if (rows <= 0) return;
   im2col(in, s.col.data(), p0, p1);
-  RowMap<T> y(out + static_cast<size_t>(p0) * Co, rows, Co);
-  y.noalias() = ConstRowMap<T>(s.col.data() + static_cast<size_t>(p0) * K, rows, K) * ConstRowMap<T>(packed_.data(), K, Co);
+  T* y = out + static_cast<size_t>(p0) * Co;
+  gemm(false, false, rows, Co, K, s.col.data() + static_cast<size_t>(p0) * K, K, packed_.data(), Co, y, Co, false);
   const T* b = bias.value.data();
   for (int p = 0; p < rows; ++p) {
-    T* row = y.data() + static_cast<size_t>(p) * Co;
+    T* row = y + static_cast<size_t>(p) * Co;
     for (int co = 0; co < Co; ++co) row[co] += b[co];
     if (relu_) ReLU::forward(row, row, Co);
   }
@@ -114,8 +109,8 @@ void Conv2d<T>::forward(const T* in, T* out, int batch) {
   if (batch >= workers) {  // whole samples per thread
 #pragma omp parallel num_threads(workers) if (workers > 1)
     {
-      const int t = omp_get_thread_num();
-      const auto [b0, b1] = partition(batch, workers, t);
+      const int t = omp_get_thread_num();  // the team may be smaller when nested
+      const auto [b0, b1] = partition(batch, omp_get_num_threads(), t);
       for (int b = b0; b < b1; ++b) forward_rows(in + b * is, out + b * os, sc[t], 0, P);
     }
   } else {  // fewer samples than threads (small inference batches): split the positions
@@ -123,7 +118,7 @@ void Conv2d<T>::forward(const T* in, T* out, int batch) {
 #pragma omp parallel num_threads(workers)
       {
         const int t = omp_get_thread_num();
-        const auto [p0, p1] = partition(P, workers, t);
+        const auto [p0, p1] = partition(P, omp_get_num_threads(), t);
         forward_rows(in + b * is, out + b * os, sc[t], p0, p1);
       }
     }
@@ -140,11 +135,10 @@ void Conv2d<T>::backward_sample(const T* in, const T* out, const T* dout, T* din
   for (int p = 0; p < P; ++p)
     for (int co = 0; co < Co; ++co) s.dbias[co] += g[static_cast<size_t>(p) * Co + co];
   im2col(in, s.col.data(), 0, P);
-  ConstRowMap<T> gm(g, P, Co);
-  RowMap<T>(s.dweight.data(), K, Co).noalias() += ConstRowMap<T>(s.col.data(), P, K).transpose() * gm;
+  gemm(true, false, K, Co, P, s.col.data(), K, g, Co, s.dweight.data(), Co, true);  // dWp += col^T g
   if (din) {
     s.dcol.resize(static_cast<size_t>(P) * K);
-    RowMap<T>(s.dcol.data(), P, K).noalias() = gm * ConstRowMap<T>(packed_.data(), K, Co).transpose();
+    gemm(false, true, P, K, Co, g, Co, packed_.data(), Co, s.dcol.data(), K, false);  // dcol = g Wp^T
     col2im_add(s.dcol.data(), din);
   }
 }
@@ -160,7 +154,7 @@ void Conv2d<T>::backward(const T* in, const T* out, const T* dout, T* din, int b
 #pragma omp parallel num_threads(workers)
     {
       const int t = omp_get_thread_num();
-      const auto [b0, b1] = partition(batch, workers, t);
+      const auto [b0, b1] = partition(batch, omp_get_num_threads(), t);
       for (int b = b0; b < b1; ++b) backward_sample(in + b * is, out + b * os, dout + b * os, din ? din + b * is : nullptr, sc[t]);
     }
   }

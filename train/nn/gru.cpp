@@ -4,16 +4,9 @@
 #include <cmath>
 #include <stdexcept>
 
-#include <Eigen/Core>
+#include "train/nn/gemm.hpp"
 
 namespace raygate::train::nn {
-
-template <class T>
-using RowMap = Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
-template <class T>
-using ConstRowMap = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
-template <class T>
-using Vec = Eigen::Matrix<T, Eigen::Dynamic, 1>;
 
 template <class T>
 GRU<T>::GRU(const std::string& name, int in, int hidden)
@@ -32,14 +25,15 @@ void GRU<T>::forward(const T* x, int length, T* h, T* cache) {
   if (length < 1) throw std::runtime_error("GRU: an instruction needs at least one word");
   // Input side for every step at once: gi [L, 3H] = x W_ih^T + b_ih.
   gi_.resize(static_cast<size_t>(length) * 3 * H);
-  RowMap<T> gi(gi_.data(), length, 3 * H);
-  gi.noalias() = ConstRowMap<T>(x, length, in_) * ConstRowMap<T>(weight_ih.value.data(), 3 * H, in_).transpose();
-  gi.rowwise() += Eigen::Map<const Eigen::Matrix<T, 1, Eigen::Dynamic>>(bias_ih.value.data(), 3 * H);
-  ConstRowMap<T> whh(weight_hh.value.data(), 3 * H, H);
-  Vec<T> gh(3 * H), zero = Vec<T>::Zero(H);
+  gemm(false, true, length, 3 * H, in_, x, in_, weight_ih.value.data(), in_, gi_.data(), 3 * H, false);
+  for (int t = 0; t < length; ++t)
+    for (int g = 0; g < 3 * H; ++g) gi_[static_cast<size_t>(t) * 3 * H + g] += bias_ih.value[g];
+  gh_.resize(3 * H);
+  hprev_.assign(H, T(0));  // h0
+  T* gh = gh_.data();
   for (int t = 0; t < length; ++t) {
-    const T* hp = t ? h + static_cast<size_t>(t - 1) * H : zero.data();
-    gh.noalias() = whh * Eigen::Map<const Vec<T>>(hp, H);
+    const T* hp = t ? h + static_cast<size_t>(t - 1) * H : hprev_.data();
+    gemm(false, false, 3 * H, 1, H, weight_hh.value.data(), H, hp, 1, gh, 1, false);  // W_hh h
     const T* g = gi_.data() + static_cast<size_t>(t) * 3 * H;
     T* c = cache + static_cast<size_t>(t) * 4 * H;  // r, z, n, hn
     T* ht = h + static_cast<size_t>(t) * H;
@@ -62,7 +56,6 @@ void GRU<T>::backward(const T* x, int length, const T* h, const T* cache, const 
   gh_.assign(n3, T(0));
   hprev_.assign(static_cast<size_t>(length) * H, T(0));
   carry_.assign(H, T(0));
-  ConstRowMap<T> whh(weight_hh.value.data(), 3 * H, H);
   for (int t = length - 1; t >= 0; --t) {
     const T* c = cache + static_cast<size_t>(t) * 4 * H;
     const T* hp = t ? h + static_cast<size_t>(t - 1) * H : nullptr;
@@ -80,14 +73,17 @@ void GRU<T>::backward(const T* x, int length, const T* h, const T* cache, const 
       carry_[j] = d * z;  // the direct path h -> h'
       if (hp) hprev_[static_cast<size_t>(t) * H + j] = hpj;
     }
-    Eigen::Map<Vec<T>>(carry_.data(), H).noalias() += whh.transpose() * Eigen::Map<const Vec<T>>(gh, 3 * H);
+    gemm(true, false, H, 1, 3 * H, weight_hh.value.data(), H, gh, 1, carry_.data(), 1, true);  // += W_hh^T gh
   }
-  ConstRowMap<T> gim(gi_.data(), length, 3 * H), ghm(gh_.data(), length, 3 * H);
-  RowMap<T>(weight_ih.grad.data(), 3 * H, in_).noalias() += gim.transpose() * ConstRowMap<T>(x, length, in_);
-  RowMap<T>(weight_hh.grad.data(), 3 * H, H).noalias() += ghm.transpose() * ConstRowMap<T>(hprev_.data(), length, H);
-  Eigen::Map<Eigen::Matrix<T, 1, Eigen::Dynamic>>(bias_ih.grad.data(), 3 * H) += gim.colwise().sum();
-  Eigen::Map<Eigen::Matrix<T, 1, Eigen::Dynamic>>(bias_hh.grad.data(), 3 * H) += ghm.colwise().sum();
-  if (dx) RowMap<T>(dx, length, in_).noalias() += gim * ConstRowMap<T>(weight_ih.value.data(), 3 * H, in_);
+  const T *gi = gi_.data(), *gh = gh_.data();
+  gemm(true, false, 3 * H, in_, length, gi, 3 * H, x, in_, weight_ih.grad.data(), in_, true);
+  gemm(true, false, 3 * H, H, length, gh, 3 * H, hprev_.data(), H, weight_hh.grad.data(), H, true);
+  for (int t = 0; t < length; ++t)
+    for (int g = 0; g < 3 * H; ++g) {
+      bias_ih.grad[g] += gi[static_cast<size_t>(t) * 3 * H + g];
+      bias_hh.grad[g] += gh[static_cast<size_t>(t) * 3 * H + g];
+    }
+  if (dx) gemm(false, false, length, in_, 3 * H, gi, 3 * H, weight_ih.value.data(), in_, dx, in_, true);
 }
 
 template class GRU<float>;
