@@ -17,6 +17,8 @@ constexpr int kNever = std::numeric_limits<int>::max();
 constexpr double kClearanceMargin = 8;
 // Inside a clearance disc the aim points this far outward of the disc's tangent.
 constexpr double kOutward = kPi / 12;
+// The lookahead overrides the rule only when that saves more than this many actions.
+constexpr int kDetourSlack = 1;
 // The search fallback gives up after this many expanded states (a few milliseconds).
 constexpr int kSearchBudget = 20000;
 
@@ -141,9 +143,14 @@ Action Oracle::action(const Episode& e, const AgentState& s) const {
   if (variant_ == OracleVariant::Scan && !in_field_of_view(config_, s.pose, e.target(), *catalog_))
     return Action::TurnLeft;
   const Action base = rule(e, s);
-  int best_count = actions_to_success(e, s, base, kNever);
-  if (best_count <= lower_bound(e, s.pose)) return base;
+  const int base_count = actions_to_success(e, s, base, kNever);
+  const int lower = lower_bound(e, s.pose);
+  if (base_count <= lower + kDetourSlack) return base;
+  // Deviate from the rule only to save more than kDetourSlack actions (or to succeed at
+  // all): the labels stay the plain rule wherever it does about as well, which is what a
+  // learner can imitate from the frame.
   Action best = base;
+  int best_count = base_count == kNever ? kNever : base_count - kDetourSlack;
   for (Action a : {Action::TurnLeft, Action::TurnRight, Action::Forward}) {
     if (a == base) continue;
     const int count = actions_to_success(e, s, a, best_count);
@@ -152,7 +159,7 @@ Action Oracle::action(const Episode& e, const AgentState& s) const {
       best_count = count;
     }
   }
-  if (best_count != kNever) return best;
+  if (best != base || base_count != kNever) return best;
   // The rule fails after every first action (a tight cluster of wrong objects, a corner):
   // search action sequences instead. Rare, so its cost hardly moves the average.
   return search(e, s).value_or(base);

@@ -5,7 +5,10 @@
 //           towards the aim whenever a turn reduces the heading error (the error exceeds
 //           half the turn angle), else step forward unless the step would reach a wrong
 //           object. A one-step lookahead over {left, right, forward}, each followed by that
-//           rule to the end of the episode, picks the action that succeeds soonest.
+//           rule to the end of the episode, overrides the rule only where another first
+//           action succeeds at least two actions sooner or the rule would fail; when every
+//           first action fails, an A* search over action sequences (the world's own step)
+//           finds the way.
 //   scan:   the same while the target is in the field of view; while it is not, always
 //           turn left. A memoryless learner that sees only the frame can imitate this: it
 //           cannot know on which side an unseen target lies.
@@ -28,6 +31,9 @@ class Oracle final : public Policy {
 
   // The action for one state; deterministic, thread-safe, a few microseconds.
   Action action(const Episode& episode, const AgentState& state) const;
+  // The rule alone, without lookahead: what action() returns unless deviating saves at
+  // least two actions or the rule would fail.
+  Action rule(const Episode& episode, const AgentState& state) const;
 
   void act(const std::vector<Observation>& batch, std::vector<Action>& actions) override;
   bool needs_frames() const override { return false; }
@@ -35,8 +41,6 @@ class Oracle final : public Policy {
   OracleVariant variant() const { return variant_; }
 
  private:
-  // The rule without lookahead (what the lookahead follows after its first action).
-  Action rule(const Episode& episode, const AgentState& state) const;
   // Actions until success when taking `first` and then following rule(); a large number
   // when the episode would fail or when it would take at least `give_up` actions.
   int actions_to_success(const Episode& episode, AgentState state, Action first, int give_up) const;
