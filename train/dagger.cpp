@@ -1,0 +1,363 @@
+// The BC/DAgger loop over the generator's recorder and the trainer, with a state file that
+// makes every finished round durable.
+#include "train/dagger.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <stdexcept>
+
+#include "dataset/shard.hpp"
+#include "generator/recorder.hpp"
+#include "generator/seeds.hpp"
+#include "oracle/oracle.hpp"
+#include "train/checkpoint.hpp"
+#include "train/learned_policy.hpp"
+#include "train/trainer.hpp"
+
+namespace raygate::train {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr int kStateFormat = 1;
+
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+void say(bool on, const std::string& text) {
+  if (on) std::fprintf(stderr, "dagger: %s\n", text.c_str());
+}
+
+std::string fixed(double v, int decimals) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", decimals, v);
+  return b;
+}
+
+void fsync_path(const fs::path& p, int flags) {
+  int fd = ::open(p.c_str(), flags);
+  if (fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
+}
+
+// A temporary sibling, fsync, rename over `path`, fsync of the folder: a reader sees the old
+// file or the new one, never half of one.
+void write_atomically(const fs::path& path, const std::string& content) {
+  fs::path tmp = path;
+  tmp += ".tmp-" + std::to_string(getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << content;
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw std::runtime_error("cannot write " + path.string());
+    }
+  }
+  fsync_path(tmp, O_RDONLY);
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw std::runtime_error("cannot write " + path.string() + ": " + ec.message());
+  }
+  fsync_path(path.parent_path().empty() ? fs::path(".") : path.parent_path(), O_RDONLY | O_DIRECTORY);
+}
+
+void copy_atomically(const fs::path& from, const fs::path& to) {
+  fs::path tmp = to;
+  tmp += ".tmp-" + std::to_string(getpid());
+  std::error_code ec;
+  fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
+  if (!ec) fs::rename(tmp, to, ec);
+  if (ec) {
+    fs::remove(tmp);
+    throw std::runtime_error("cannot write " + to.string() + ": " + ec.message());
+  }
+  fsync_path(to.parent_path(), O_RDONLY | O_DIRECTORY);
+}
+
+fs::path state_path(const std::string& run_dir) { return fs::path(run_dir) / "state.json"; }
+fs::path round_checkpoint(const std::string& run_dir, int r) {
+  return fs::path(run_dir) / ("round-" + std::to_string(r) + ".h5");
+}
+
+json curve_json(const std::vector<RoundRecord>& rounds) {
+  json curve = json::array();
+  for (const RoundRecord& r : rounds) {
+    json point = {{"round", r.round}, {"beta", r.beta}};
+    if (r.eval.is_object())
+      for (const char* k : {"accuracy", "ci_low", "ci_high", "episodes", "mean_length"})
+        if (r.eval.contains(k)) point[k] = r.eval[k];
+    curve.push_back(point);
+  }
+  return curve;
+}
+
+void write_state(const DaggerOptions& o, const std::vector<RoundRecord>& rounds, bool finished) {
+  json records = json::array();
+  for (const RoundRecord& r : rounds) records.push_back(to_json(r));
+  json state = {{"format", kStateFormat}, {"options", o.to_json()}, {"rounds", records}, {"finished", finished}};
+  // curve.json first: once state.json lists a round, the curve has it too.
+  write_atomically(fs::path(o.out_dir) / "curve.json", curve_json(rounds).dump(2) + "\n");
+  write_atomically(state_path(o.out_dir), state.dump(2) + "\n");
+}
+
+}  // namespace
+
+ImitationAlgo parse_imitation_algo(const std::string& s) {
+  if (s == "bc") return ImitationAlgo::bc;
+  if (s == "dagger") return ImitationAlgo::dagger;
+  throw std::invalid_argument("unknown algorithm '" + s + "' (expected bc or dagger)");
+}
+
+std::string algo_name(ImitationAlgo a) { return a == ImitationAlgo::bc ? "bc" : "dagger"; }
+
+double round_beta(ImitationAlgo algo, int round, int rounds) {
+  if (rounds < 1 || round < 1 || round > rounds)
+    throw std::invalid_argument("round " + std::to_string(round) + " is outside 1.." + std::to_string(rounds));
+  if (algo == ImitationAlgo::bc || rounds == 1) return 1.0;
+  return 1.0 - static_cast<double>(round - 1) / (rounds - 1);
+}
+
+uint64_t round_run_seed(uint64_t seed, int round) {
+  return (seed + static_cast<uint64_t>(round) * 0x9E3779B9ull) & 0xFFFFFFFFull;
+}
+
+void DaggerOptions::validate() const {
+  auto require = [](bool ok, const std::string& what) {
+    if (!ok) throw std::invalid_argument(what);
+  };
+  require(rounds >= 1, "--rounds must be at least 1, got " + std::to_string(rounds));
+  require(episodes_per_round >= 1 && static_cast<uint64_t>(episodes_per_round) <= kMaxEpisodesPerRun,
+          "--episodes-per-round must be in [1, 2^24], got " + std::to_string(episodes_per_round));
+  require(epochs >= 0, "--epochs must be at least 0, got " + std::to_string(epochs));
+  require(seed < (uint64_t{1} << 32), "--seed must be below 2^32");
+  parse_oracle_variant(oracle);  // throws for an unknown variant
+  require(batch >= 1, "--batch must be at least 1");
+  require(std::isfinite(lr) && lr > 0, "--lr must be a positive number");
+  require(std::isfinite(val_fraction) && val_fraction >= 0 && val_fraction < 1, "--val-fraction must be in [0, 1)");
+  require(threads >= 0, "--threads must be at least 0 (0: every core)");
+  require(!out_dir.empty(), "no run folder given (--out)");
+  env.validate();
+}
+
+json DaggerOptions::to_json() const {
+  return {{"algo", algo_name(algo)}, {"model", model_kind_name(model)}, {"mode", to_string(mode)},
+          {"rounds", rounds}, {"episodes_per_round", episodes_per_round}, {"epochs", epochs},
+          {"seed", seed}, {"oracle", oracle}, {"env", env.to_json()}, {"batch", batch}, {"lr", lr},
+          {"loss", loss_kind_name(loss)}, {"val_fraction", val_fraction}};
+}
+
+json to_json(const RoundRecord& r) {
+  return {{"round", r.round}, {"beta", r.beta}, {"run_seed", r.run_seed}, {"shard", r.shard},
+          {"checkpoint", r.checkpoint}, {"episodes", r.episodes}, {"states", r.states},
+          {"oracle_steps", r.oracle_steps}, {"learner_steps", r.learner_steps}, {"successes", r.successes},
+          {"train_loss", r.train_loss}, {"val_accuracy", r.val_accuracy},
+          {"samples_per_second", r.samples_per_second}, {"eval", r.eval}, {"seconds", r.seconds}};
+}
+
+RoundRecord round_from_json(const json& j) {
+  RoundRecord r;
+  r.round = j.at("round").get<int>();
+  r.beta = j.at("beta").get<double>();
+  r.run_seed = j.at("run_seed").get<uint64_t>();
+  r.shard = j.at("shard").get<std::string>();
+  r.checkpoint = j.at("checkpoint").get<std::string>();
+  r.episodes = j.at("episodes").get<uint64_t>();
+  r.states = j.at("states").get<uint64_t>();
+  r.oracle_steps = j.at("oracle_steps").get<uint64_t>();
+  r.learner_steps = j.at("learner_steps").get<uint64_t>();
+  r.successes = j.at("successes").get<uint64_t>();
+  // NaN (no validation set) is stored as null.
+  auto number = [&](const char* k) { return j.at(k).is_number() ? j.at(k).get<double>() : std::nan(""); };
+  r.train_loss = number("train_loss");
+  r.val_accuracy = number("val_accuracy");
+  r.samples_per_second = number("samples_per_second");
+  r.eval = j.at("eval");
+  r.seconds = j.at("seconds").get<double>();
+  return r;
+}
+
+DaggerResult read_dagger_state(const std::string& run_dir) {
+  DaggerResult result;
+  const fs::path path = state_path(run_dir);
+  if (!fs::exists(path)) return result;
+  try {
+    std::ifstream in(path);
+    const json state = json::parse(in);
+    if (state.at("format").get<int>() > kStateFormat)
+      throw std::runtime_error("state format " + std::to_string(state.at("format").get<int>()) +
+                               " is newer than this raygate's " + std::to_string(kStateFormat));
+    for (const json& r : state.at("rounds")) result.rounds.push_back(round_from_json(r));
+    if (state.at("finished").get<bool>()) result.final_checkpoint = (fs::path(run_dir) / "final.h5").string();
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path.string() + ": unreadable run state: " + e.what());
+  }
+  result.resumed_from = static_cast<int>(result.rounds.size());
+  return result;
+}
+
+DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) {
+  o.validate();
+  const fs::path run_dir(o.out_dir);
+  const fs::path data_dir = run_dir / "data";
+  fs::create_directories(data_dir);
+
+  DaggerResult result = read_dagger_state(o.out_dir);
+  if (fs::exists(state_path(o.out_dir))) {
+    std::ifstream in(state_path(o.out_dir));
+    const json then = json::parse(in).at("options");
+    if (then != o.to_json())
+      throw std::runtime_error(o.out_dir + " holds a run with other options (" + then.dump() +
+                               "); give another --out or the same options to resume it");
+  }
+  const std::string final_path = (run_dir / "final.h5").string();
+  if (!result.final_checkpoint.empty() && fs::exists(final_path)) {
+    say(o.progress, o.out_dir + ": all " + std::to_string(o.rounds) + " rounds already finished");
+    return result;
+  }
+  if (result.resumed_from > 0)
+    say(o.progress, "resuming " + o.out_dir + " after round " + std::to_string(result.resumed_from) + " of " +
+                        std::to_string(o.rounds));
+
+  Oracle oracle(o.env, parse_oracle_variant(o.oracle));
+  for (int r = result.resumed_from + 1; r <= o.rounds; ++r) {
+    const auto start = Clock::now();
+    RoundRecord rec;
+    rec.round = r;
+    rec.beta = round_beta(o.algo, r, o.rounds);
+    rec.run_seed = round_run_seed(o.seed, r);
+    rec.checkpoint = round_checkpoint(o.out_dir, r).string();
+    const std::string previous = r > 1 ? round_checkpoint(o.out_dir, r - 1).string() : std::string();
+    const std::string head = "round " + std::to_string(r) + "/" + std::to_string(o.rounds) + " (" +
+                             algo_name(o.algo) + " " + model_kind_name(o.model) + " " + to_string(o.mode) +
+                             ", beta " + fixed(rec.beta, 3) + ")";
+
+    // 1-2. The round's shard: reused when a killed attempt already committed it.
+    GenerateOptions g;
+    g.config = o.env;
+    g.mode = o.mode;
+    g.split = Split::Train;
+    g.episodes = static_cast<uint64_t>(o.episodes_per_round);
+    g.seed = rec.run_seed;
+    g.out_dir = data_dir.string();
+    g.oracle = o.oracle;
+    g.threads = o.threads;
+    g.progress = o.progress;
+    std::unique_ptr<LearnedPolicy> learner;
+    if (rec.beta < 1) learner = load_learned_policy(previous, o.threads);
+    const std::string config_json = generation_config_json(g, oracle, learner.get(), rec.beta, r);
+    rec.shard = (data_dir / shard_file_name(g, config_json, r)).string();
+    if (fs::exists(rec.shard)) {
+      say(o.progress, head + ": reusing " + rec.shard);
+    } else {
+      say(o.progress, head + ": generating " + std::to_string(o.episodes_per_round) + " episodes");
+      const GenerateSummary s = record_shard(g, oracle, learner.get(), rec.beta, r);
+      if (s.shard != rec.shard)
+        throw std::logic_error("recorder wrote " + s.shard + ", expected " + rec.shard);
+    }
+    learner.reset();
+    {
+      dataset::ShardReader shard(rec.shard);
+      rec.episodes = shard.episodes().size();
+      rec.states = shard.num_steps();
+      for (const dataset::StepRecord& s : shard.steps())
+        (s.actor == static_cast<uint8_t>(dataset::Actor::Oracle) ? rec.oracle_steps : rec.learner_steps) += 1;
+      for (const dataset::EpisodeRecord& e : shard.episodes()) rec.successes += e.outcome == "success";
+    }
+    say(o.progress, head + ": " + std::to_string(rec.episodes) + " episodes, " + std::to_string(rec.states) +
+                        " states (" + std::to_string(rec.oracle_steps) + " oracle, " +
+                        std::to_string(rec.learner_steps) + " learner steps), " + std::to_string(rec.successes) +
+                        " successes");
+
+    // 3. Training over every shard so far.
+    if (!fs::exists(rec.checkpoint)) {
+      TrainOptions t;
+      for (const RoundRecord& done : result.rounds) t.data.push_back(done.shard);
+      t.data.push_back(rec.shard);
+      t.model = o.model;
+      t.epochs = o.epochs;
+      t.batch = o.batch;
+      t.lr = o.lr;
+      t.loss = o.loss;
+      t.val_fraction = o.val_fraction;
+      t.seed = o.seed;
+      t.threads = o.threads;
+      t.progress = o.progress;
+      const std::string partial = (run_dir / ("round-" + std::to_string(r) + ".partial.h5")).string();
+      t.out = partial;
+      t.warm_start = previous;
+      if (fs::exists(partial)) {  // a killed attempt: continue its epochs exactly
+        t.resume = partial;
+        t.warm_start.clear();
+      }
+      TrainResult tr;
+      try {
+        say(o.progress, head + ": training " + std::to_string(o.epochs) + " epochs over " +
+                            std::to_string(t.data.size()) + " shards" + (t.resume.empty() ? "" : " (resuming)"));
+        tr = train(t);
+      } catch (const CheckpointError& e) {
+        if (t.resume.empty()) throw;
+        say(o.progress, head + ": cannot resume the round's training (" + e.what() + "); starting it again");
+        t.resume.clear();
+        t.warm_start = previous;
+        fs::remove(partial);
+        tr = train(t);
+      }
+      if (!tr.epochs.empty()) {
+        rec.train_loss = tr.epochs.back().train_loss;
+        rec.val_accuracy = tr.epochs.back().val_accuracy;
+        rec.samples_per_second = tr.epochs.back().samples_per_second;
+      }
+      fs::rename(partial, rec.checkpoint);
+      fsync_path(run_dir, O_RDONLY | O_DIRECTORY);
+    } else {
+      const Checkpoint header = load_checkpoint_header(rec.checkpoint);
+      const json state = json::parse(header.trainer_state_json, nullptr, false);
+      if (state.is_object() && state.contains("history") && !state["history"].empty()) {
+        const json& last = state["history"].back();
+        auto number = [&](const char* k) { return last.contains(k) && last[k].is_number() ? last[k].get<double>() : std::nan(""); };
+        rec.train_loss = number("train_loss");
+        rec.val_accuracy = number("val_accuracy");
+        rec.samples_per_second = number("samples_per_second");
+      }
+    }
+
+    // 4. Evaluation.
+    if (evaluate) {
+      rec.eval = evaluate(rec.checkpoint, r);
+      if (rec.eval.is_object() && rec.eval.contains("accuracy"))
+        say(o.progress, head + ": MT accuracy " + fixed(rec.eval["accuracy"].get<double>(), 3) +
+                            (rec.eval.contains("ci_low") ? " [" + fixed(rec.eval["ci_low"].get<double>(), 3) + ", " +
+                                                               fixed(rec.eval["ci_high"].get<double>(), 3) + "]"
+                                                         : std::string()));
+    }
+    rec.seconds = since(start);
+
+    // 5. The round is durable.
+    result.rounds.push_back(rec);
+    if (r == o.rounds) copy_atomically(rec.checkpoint, final_path);
+    write_state(o, result.rounds, r == o.rounds);
+    say(o.progress, head + ": done in " + fixed(rec.seconds, 1) + " s");
+  }
+  if (o.rounds == result.resumed_from && !fs::exists(final_path)) {  // killed between state and copy
+    copy_atomically(result.rounds.back().checkpoint, final_path);
+    write_state(o, result.rounds, true);
+  }
+  result.final_checkpoint = final_path;
+  return result;
+}
+
+}  // namespace raygate::train
