@@ -10,6 +10,7 @@ namespace raygate::dataset {
 
 inline constexpr int kSchemaVersion = 1;
 inline constexpr int kObjectsPerEpisode = 5;
+inline constexpr int kNumActions = 3;  // actions are 0..kNumActions-1
 
 enum class Actor : uint8_t { Oracle = 0, Learner = 1 };
 
@@ -43,6 +44,7 @@ struct EpisodeRecord {
   int32_t length = 0;   // actions taken = states recorded
   int32_t round = 0;    // DAgger round (0 for plain generation)
   float beta = 1;       // probability the oracle acted
+  uint64_t first_step = 0;  // row of its first state in the per-step arrays (set by the writer)
 };
 
 // Shard-wide facts, stored as root attributes.
@@ -50,6 +52,9 @@ struct ShardMeta {
   std::string config_json;   // the full config that produced the shard
   std::string tool_version;  // raygate version
   int32_t height = 168, width = 300;
+  // Token id -> word. Optional; when given it is stored and every token is checked to be
+  // an index into it.
+  std::vector<std::string> vocabulary;
 };
 
 }  // namespace raygate::dataset
