@@ -1,0 +1,59 @@
+// The shard writer's speed and bytes ratio on real rendered frames (raygate::Renderer,
+// random walks through hard-mode episodes). Prints the figures docs/dataset.md quotes;
+// asserts what holds on any machine: at most 30% of raw bytes on disk, and the raster
+// deflate encoder several times faster per core than libdeflate level 1 (both in CPU time).
+// More frames or threads: RAYGATE_WRITE_BENCH_FRAMES=6000 RAYGATE_WRITE_BENCH_THREADS=2.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+
+#include <nlohmann/json.hpp>
+
+#include "dataset/write_bench.hpp"
+#include "generator/episode.hpp"
+#include "generator/renderer.hpp"
+#include "generator/world.hpp"
+
+namespace raygate {
+namespace {
+
+int env_int(const char* name, int fallback) {
+  const char* v = std::getenv(name);
+  return v ? std::max(1, std::atoi(v)) : fallback;
+}
+
+// Frames along random walks (turns and steps) of hard episodes, as the generator sees.
+std::vector<uint8_t> rendered_frames(int count, const EnvConfig& config) {
+  const Renderer renderer(config);
+  std::vector<uint8_t> frames(size_t(count) * renderer.frame_bytes());
+  std::mt19937 rng(11);
+  Episode episode;
+  AgentState state;
+  for (int i = 0; i < count; ++i) {
+    if (i % 25 == 0 || state.done()) {
+      episode = make_episode(config, Mode::Hard, Split::Train, 1000 + uint64_t(i));
+      state = initial_state(episode);
+    }
+    renderer.render(episode, state.pose, frames.data() + size_t(i) * renderer.frame_bytes());
+    step(config, episode, state, Action(rng() % 3 == 0 ? 2 : rng() % 3));
+  }
+  return frames;
+}
+
+TEST(WriteBench, RealFramesCompressFastAndSmall) {
+  const EnvConfig config;
+  const auto frames = rendered_frames(env_int("RAYGATE_WRITE_BENCH_FRAMES", 600), config);
+  dataset::WriteBenchOptions o;
+  o.threads = env_int("RAYGATE_WRITE_BENCH_THREADS", 2);
+  const auto r = dataset::run_write_bench(frames, config.height, config.width, o);
+  std::printf("%s%s\n", r.to_text().c_str(), r.to_json().dump().c_str());
+  EXPECT_LE(r.disk_ratio, 0.30);
+  EXPECT_LE(r.compress_ratio, 0.30);
+  EXPECT_GT(r.compress_mb_per_s_per_core, 1.5 * r.libdeflate_mb_per_s_per_core);
+  EXPECT_EQ(r.frames, frames.size() / (size_t(config.height) * config.width * 3));
+}
+
+}  // namespace
+}  // namespace raygate
