@@ -1,0 +1,158 @@
+// Evaluation: the Wilson interval, evaluation seeds from the MT/ZSL streams only (never a
+// training seed), the report's counts and JSON, and `raygate eval` with its errors.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "eval/accuracy.hpp"
+#include "oracle/oracle.hpp"
+
+namespace raygate {
+namespace {
+
+TEST(Wilson, MatchesKnownValuesAndEnds) {
+  const Interval a = wilson_interval(81, 100);  // p = 0.81, n = 100
+  EXPECT_NEAR(a.low, 0.7222, 5e-4);
+  EXPECT_NEAR(a.high, 0.8749, 5e-4);
+  const Interval none = wilson_interval(0, 10);
+  EXPECT_EQ(none.low, 0);
+  EXPECT_NEAR(none.high, 0.2775, 5e-4);
+  const Interval all = wilson_interval(10, 10);
+  EXPECT_EQ(all.high, 1);
+  EXPECT_NEAR(all.low, 0.7225, 5e-4);
+  const Interval big = wilson_interval(500, 1000);
+  EXPECT_NEAR(big.low, 0.4691, 5e-4);
+  EXPECT_NEAR(big.high, 0.5309, 5e-4);
+  EXPECT_THROW(wilson_interval(3, 2), std::invalid_argument);
+}
+
+// Remembers the seed of every episode evaluated.
+class SeedSink final : public RolloutSink {
+ public:
+  void consume(EpisodeTrace&& t) override { seeds.push_back(t.episode.seed); }
+  std::vector<uint64_t> seeds;
+};
+
+TEST(Eval, NeverUsesATrainingSeed) {
+  Oracle oracle(EnvConfig{});
+  std::set<uint64_t> train_seeds;
+  for (uint64_t run : {0, 1, 7})
+    for (uint64_t i = 0; i < 200; ++i) train_seeds.insert(episode_seed(SeedStream::Train, run, i));
+  for (Split split : {Split::Train, Split::Test}) {
+    for (uint64_t run : {0, 1, 7}) {
+      EvalOptions o;
+      o.mode = Mode::Easy;
+      o.split = split;
+      o.episodes = 200;
+      o.seed = run;
+      SeedSink sink;
+      const AccuracyReport r = evaluate_accuracy(o, oracle, &sink);
+      ASSERT_EQ(sink.seeds.size(), 200u);
+      EXPECT_EQ(r.episodes, 200u);
+      for (uint64_t seed : sink.seeds) {
+        EXPECT_EQ(stream_of(seed), split == Split::Train ? SeedStream::MtEval : SeedStream::ZslEval);
+        EXPECT_EQ(train_seeds.count(seed), 0u);
+      }
+      // Episodes of the test split use the 15 zero-shot instructions only.
+      const auto source = eval_episodes(o);
+      for (size_t i = 0; i < 50; ++i)
+        EXPECT_EQ(Catalog::standard().instruction(source(i).instruction_id).split, split);
+    }
+  }
+  EXPECT_EQ(eval_stream(Split::Train), SeedStream::MtEval);
+  EXPECT_EQ(eval_stream(Split::Test), SeedStream::ZslEval);
+}
+
+TEST(Eval, ReportCountsEndingsAndLengths) {
+  const std::vector<EpisodeResult> results = {{Outcome::Success, 4, 0},     {Outcome::Success, 6, 1},
+                                              {Outcome::WrongObject, 3, 2}, {Outcome::Timeout, 30, -1},
+                                              {Outcome::Success, 7, 3}};
+  const AccuracyReport r = summarize(results, "p", Mode::Medium, Split::Test);
+  EXPECT_EQ(r.episodes, 5u);
+  EXPECT_EQ(r.successes, 3u);
+  EXPECT_DOUBLE_EQ(r.accuracy, 0.6);
+  EXPECT_DOUBLE_EQ(r.wrong_object_rate, 0.2);
+  EXPECT_DOUBLE_EQ(r.timeout_rate, 0.2);
+  EXPECT_DOUBLE_EQ(r.mean_length, 10);
+  EXPECT_DOUBLE_EQ(r.ci_low, wilson_interval(3, 5).low);
+  const auto j = r.to_json();
+  for (const char* key : {"accuracy", "ci_low", "ci_high", "episodes", "mean_length", "wrong_object_rate",
+                          "timeout_rate", "mode", "split", "policy"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j.at("mode"), "medium");
+  EXPECT_EQ(j.at("split"), "test");
+}
+
+TEST(Eval, SameResultForAnyThreadCount) {
+  Oracle oracle(EnvConfig{}, OracleVariant::Scan);
+  EvalOptions o;
+  o.mode = Mode::Hard;
+  o.episodes = 200;
+  o.threads = 1;
+  const AccuracyReport one = evaluate_accuracy(o, oracle);
+  o.threads = 2;
+  o.batch_size = 5;
+  const AccuracyReport two = evaluate_accuracy(o, oracle);
+  EXPECT_EQ(one.successes, two.successes);
+  EXPECT_EQ(one.mean_length, two.mean_length);
+}
+
+struct CommandRun {
+  int status;
+  std::string out, err;
+};
+
+CommandRun run_binary(const std::string& args) {
+  char dir[] = "/tmp/raygate-eval-test-XXXXXX";
+  if (!mkdtemp(dir)) throw std::runtime_error("mkdtemp");
+  const std::string out = std::string(dir) + "/out", err = std::string(dir) + "/err";
+  const int raw = std::system((std::string(RAYGATE_BINARY) + " " + args + " >" + out + " 2>" + err).c_str());
+  auto slurp = [](const std::string& p) {
+    std::ifstream in(p);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  };
+  CommandRun r{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, slurp(out), slurp(err)};
+  std::filesystem::remove_all(dir);
+  return r;
+}
+
+TEST(EvalCommand, PrintsOneJsonObject) {
+  const CommandRun r = run_binary("eval --policy oracle --mode medium --split test --episodes 100 --seed 3 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j.at("episodes"), 100);
+  EXPECT_GE(j.at("accuracy").get<double>(), 0.99);
+  EXPECT_LE(j.at("ci_low").get<double>(), j.at("accuracy").get<double>());
+  EXPECT_EQ(j.at("split"), "test");
+  EXPECT_EQ(j.at("policy"), "oracle-direct");
+  const CommandRun text = run_binary("eval --policy oracle --oracle scan --mode easy --episodes 20");
+  ASSERT_EQ(text.status, 0) << text.err;
+  EXPECT_NE(text.out.find("Wilson"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("oracle-scan"), std::string::npos) << text.out;
+}
+
+TEST(EvalCommand, BadFlagsGiveOneLineErrors) {
+  for (const std::string flags :
+       {"--mode hardest", "--mode easy --split holdout", "--mode easy --episodes 0", "--mode easy --episodes -10",
+        "--mode easy --policy random", "--mode easy --oracle psychic", "--mode easy --seed 99999999999"}) {
+    const CommandRun r = run_binary("eval " + flags);
+    EXPECT_NE(r.status, 0) << flags;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << flags << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("raygate: error: ", 0), 0u) << flags << ": " << r.err;
+  }
+}
+
+}  // namespace
+}  // namespace raygate
