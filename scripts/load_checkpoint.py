@@ -111,17 +111,24 @@ def compare(net, attrs, preds_path, data_dirs, limit):
         attention = np.array(p["attention"]) if "attention" in p else None
     n = min(limit, len(probs))
     worst_p, worst_a = 0.0, 0.0
-    for i in range(n):
-        with h5py.File(shards[shard_of[i]], "r") as s:
+    files = {}
+    try:
+        for i in range(n):
+            k = int(shard_of[i])
+            if k not in files:
+                files[k] = h5py.File(shards[k], "r")
+            s = files[k]
             frame = np.array(s["frames"][row_of[i]], dtype=np.float32) / 255.0
-            episode = int(s["episode"][row_of[i]]) if "episode" in s else int(s["steps/episode"][row_of[i]])
-            tokens = episode_tokens(s, episode)
-        image = torch.from_numpy(frame).permute(2, 0, 1)[None]
-        with torch.no_grad():
-            pr, at = net(image, [tokens])
-        worst_p = max(worst_p, float(np.abs(pr.numpy()[0] - probs[i]).max()))
-        if attention is not None:
-            worst_a = max(worst_a, float(np.abs(at.numpy()[0] - attention[i]).max()))
+            tokens = episode_tokens(s, int(s["episode"][row_of[i]]))
+            image = torch.from_numpy(frame).permute(2, 0, 1)[None]
+            with torch.no_grad():
+                pr, at = net(image, [tokens])
+            worst_p = max(worst_p, float(np.abs(pr.numpy()[0] - probs[i]).max()))
+            if attention is not None:
+                worst_a = max(worst_a, float(np.abs(at.numpy()[0] - attention[i]).max()))
+    finally:
+        for f in files.values():
+            f.close()
     print(f"compared {n} states: max |dp| = {worst_p:.2e}, max |da| = {worst_a:.2e}")
     return worst_p < 1e-4 and worst_a < 1e-4
 

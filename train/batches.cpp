@@ -110,8 +110,14 @@ void frame_to_chw(const uint8_t* hwc, int height, int width, float* chw) {
   }
 }
 
-BatchStream::BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch)
-    : data_(data), states_(std::move(states)), batch_size_(batch_size), prefetch_(prefetch) {
+void frame_to_float(const uint8_t* hwc, size_t n, float* out) {
+  constexpr float scale = 1.0f / 255.0f;
+  for (size_t i = 0; i < n; ++i) out[i] = hwc[i] * scale;
+}
+
+BatchStream::BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch,
+                         FrameLayout layout)
+    : data_(data), states_(std::move(states)), batch_size_(batch_size), layout_(layout), prefetch_(prefetch) {
   if (batch_size <= 0) throw std::invalid_argument("batch size must be positive");
   if (prefetch_ && num_batches() > 0) worker_ = std::thread([this] { produce(); });
 }
@@ -137,6 +143,7 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
   b.size = static_cast<int>(end - begin);
   b.height = h;
   b.width = w;
+  b.layout = layout_;
   b.images.resize(static_cast<size_t>(b.size) * 3 * h * w);
   b.tokens.resize(b.size);
   b.labels.resize(b.size);
@@ -146,7 +153,9 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
     const StateRef ref = b.states[i];
     const auto& shard = data_.shards()[ref.shard];
     shard.read_frame(ref.row, frame.data());
-    frame_to_chw(frame.data(), h, w, b.images.data() + static_cast<size_t>(i) * 3 * h * w);
+    float* image = b.images.data() + static_cast<size_t>(i) * frame_bytes;
+    if (layout_ == FrameLayout::chw) frame_to_chw(frame.data(), h, w, image);
+    else frame_to_float(frame.data(), frame_bytes, image);
     const auto& step = data_.step(ref);
     if (step.oracle_action > 2)
       throw dataset::DatasetError(shard.path() + ": step " + std::to_string(ref.row) + " has oracle action " +

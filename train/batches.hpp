@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "dataset/shard.hpp"
+#include "train/model.hpp"
 
 namespace raygate::train {
 
@@ -65,21 +66,27 @@ std::vector<StateRef> shuffled(const std::vector<StateRef>& states, uint64_t see
 struct Batch {
   int size = 0;
   int height = 0, width = 0;
-  std::vector<float> images;               // [size, 3, height, width], pixels / 255
+  FrameLayout layout = FrameLayout::hwc;
+  std::vector<float> images;               // pixels / 255: [size, H, W, 3] (hwc) or [size, 3, H, W] (chw)
   std::vector<std::vector<int>> tokens;    // [size][words]: the episode's instruction
   std::vector<int> labels;                 // [size]: the oracle's action (0 left, 1 right, 2 forward)
   std::vector<StateRef> states;            // [size]: where each sample came from
 };
 
-// uint8 HWC (one frame, height x width x 3) -> float CHW / 255 at out.
+// uint8 HWC (one frame, height x width x 3) -> float CHW / 255 at out (PyTorch's layout).
 void frame_to_chw(const uint8_t* hwc, int height, int width, float* chw);
+// uint8 HWC -> float HWC / 255 (n = height * width * 3 values).
+void frame_to_float(const uint8_t* hwc, size_t n, float* out);
 
-// Reads `states` in the given order as batches of `batch_size` (the last may be smaller).
+// Reads `states` in the given order as batches of `batch_size` (the last may be smaller),
+// frames converted to floats / 255 in `layout`. The networks take hwc directly (their
+// convolutions run channels-last), which saves a transpose; chw is PyTorch's layout.
 // With prefetch, a background thread prepares the next batch (ShardReader::read_frame is
 // thread-safe, so other readers of the same shards may run meanwhile).
 class BatchStream {
  public:
-  BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch = true);
+  BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch = true,
+              FrameLayout layout = FrameLayout::hwc);
   ~BatchStream();
   BatchStream(const BatchStream&) = delete;
   BatchStream& operator=(const BatchStream&) = delete;
@@ -96,6 +103,7 @@ class BatchStream {
   const TrainingData& data_;
   std::vector<StateRef> states_;
   int batch_size_;
+  FrameLayout layout_;
   size_t next_index_ = 0;  // next batch handed out
   // Prefetch, one batch ahead: the worker fills its own batch, then swaps it with slot_ once
   // the consumer has taken the previous one; buffers cycle among three Batch objects.

@@ -108,7 +108,7 @@ Validation validate_model(Model& model, const TrainingData& data, const std::vec
   size_t correct = 0;
   const int classes = model.config().actions;
   while (stream.next(b)) {
-    model.forward(b.images.data(), b.tokens, FrameLayout::hwc);
+    model.forward(b.images.data(), b.tokens, b.layout);
     scratch.resize(static_cast<size_t>(b.size) * classes);
     const double l = loss_kind == LossKind::huber
                          ? huber_loss(model.probabilities(), b.labels.data(), b.size, classes, scratch.data())
@@ -334,7 +334,7 @@ TrainResult train(const TrainOptions& options) {
       Batch b;
       for (size_t i = 0; stream.next(b); ++i) {
         model.zero_grad();
-        model.forward(b.images.data(), b.tokens, FrameLayout::hwc);
+        model.forward(b.images.data(), b.tokens, b.layout);
         const double loss = model.backward(b.labels.data(), options.loss);
         if (options.on_batch) options.on_batch(epoch + 1, i, loss, model);
         if (!std::isfinite(loss)) {

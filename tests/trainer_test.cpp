@@ -1,0 +1,593 @@
+// The trainer on tiny synthetic datasets (48x64 frames): minibatch streaming, the
+// validation split, loss going down, determinism, exact resume, --epochs 0, batch > data,
+// divergence, predict, the learned policy, and the command line end to end.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <sys/wait.h>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <set>
+#include <sstream>
+
+#include "bench/train_memory_bench.hpp"
+#include "generator/catalog.hpp"
+#include "generator/episode.hpp"
+#include "train/batches.hpp"
+#include "train/checkpoint.hpp"
+#include "train/hdf5_handle.hpp"
+#include "train/learned_policy.hpp"
+#include "train/model_state.hpp"
+#include "train/predict.hpp"
+#include "train/trainer.hpp"
+
+namespace raygate::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kH = 48, kW = 64;
+
+class TrainerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("raygate_trainer_" + std::to_string(getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  // A dataset folder with `shards` shards of `episodes` x `steps` states.
+  std::string dataset(const std::string& name, int shards = 1, int episodes = 6, int steps = 6, int h = kH,
+                      int w = kW, uint64_t seed = 1) {
+    const std::string d = path(name);
+    for (int s = 0; s < shards; ++s) {
+      bench::SyntheticDataOptions o{episodes, steps, h, w, seed + static_cast<uint64_t>(s) * 101};
+      bench::write_synthetic_shard(d, "shard-" + std::to_string(s), o);
+    }
+    return d;
+  }
+
+  TrainOptions options(const std::string& data, const std::string& out) const {
+    TrainOptions o;
+    o.data = {data};
+    o.out = out;
+    o.epochs = 2;
+    o.batch = 8;
+    // One thread: ctest runs suites side by side, and OpenMP's spinning workers slow to a
+    // crawl on an oversubscribed machine. The determinism and resume tests use two.
+    o.threads = 1;
+    o.lr = 3e-4;
+    o.val_fraction = 0.2;
+    o.seed = 3;
+    o.progress = false;
+    return o;
+  }
+  fs::path dir_;
+};
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+// Every tensor (parameters and optimiser state) bit for bit.
+void expect_same_tensors(const Checkpoint& a, const Checkpoint& b) {
+  ASSERT_EQ(a.parameters.size(), b.parameters.size());
+  for (size_t i = 0; i < a.parameters.size(); ++i) {
+    EXPECT_EQ(a.parameters[i].name, b.parameters[i].name);
+    EXPECT_EQ(0, std::memcmp(a.parameters[i].values.data(), b.parameters[i].values.data(),
+                             a.parameters[i].values.size() * sizeof(float)))
+        << a.parameters[i].name;
+  }
+  ASSERT_EQ(a.optimizer.size(), b.optimizer.size());
+  for (const auto& [kind, tensors] : a.optimizer) {
+    const auto& other = b.optimizer.at(kind);
+    ASSERT_EQ(tensors.size(), other.size());
+    for (size_t i = 0; i < tensors.size(); ++i) EXPECT_EQ(tensors[i].values, other[i].values) << kind << "/" << tensors[i].name;
+  }
+  EXPECT_EQ(a.optimizer_json, b.optimizer_json);
+}
+
+// ---- minibatches -------------------------------------------------------------------------
+
+TEST_F(TrainerTest, BatchesCarryFramesLabelsAndTokensOfEachState) {
+  const std::string d = dataset("d", 2, 3, 5);
+  TrainingData data({d});
+  ASSERT_EQ(data.shards().size(), 2u);
+  EXPECT_EQ(data.num_states(), 30u);
+  EXPECT_EQ(data.height(), kH);
+  std::vector<StateRef> order = shuffled(data.all_states(), 7, 0);
+  BatchStream stream(data, order, 4, /*prefetch=*/true);
+  EXPECT_EQ(stream.num_batches(), 8u);  // 30 / 4, the last one smaller
+  Batch b;
+  size_t seen = 0;
+  std::vector<uint8_t> frame(static_cast<size_t>(kH) * kW * 3);
+  while (stream.next(b)) {
+    ASSERT_EQ(b.images.size(), static_cast<size_t>(b.size) * kH * kW * 3);
+    for (int i = 0; i < b.size; ++i) {
+      const StateRef ref = order[seen + i];
+      EXPECT_EQ(b.states[i], ref);
+      data.shards()[ref.shard].read_frame(ref.row, frame.data());
+      // HWC floats / 255, as the network reads them.
+      for (size_t k = 0; k < frame.size(); k += 997)
+        ASSERT_FLOAT_EQ(b.images[i * frame.size() + k], frame[k] / 255.0f);
+      EXPECT_EQ(b.labels[i], data.step(ref).oracle_action);
+      EXPECT_EQ(b.tokens[i], data.episode(ref).tokens);
+    }
+    seen += b.size;
+  }
+  EXPECT_EQ(seen, 30u);
+  EXPECT_FALSE(stream.next(b));
+}
+
+TEST_F(TrainerTest, FrameToChwIsPyTorchsLayout) {
+  const uint8_t hwc[2 * 3 * 3] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17};  // 2x3 RGB
+  float chw[18];
+  frame_to_chw(hwc, 2, 3, chw);
+  EXPECT_FLOAT_EQ(chw[0], 0 / 255.0f);       // R(0,0)
+  EXPECT_FLOAT_EQ(chw[1], 3 / 255.0f);       // R(0,1)
+  EXPECT_FLOAT_EQ(chw[6], 1 / 255.0f);       // G(0,0)
+  EXPECT_FLOAT_EQ(chw[12 + 5], 17 / 255.0f);  // B(1,2)
+}
+
+TEST_F(TrainerTest, ValidationSplitIsByEpisodeAndDeterministic) {
+  const std::string d = dataset("d", 2, 10, 4);
+  TrainingData data({d});
+  const DataSplit a = split_by_episode(data, 0.25, 5);
+  const DataSplit b = split_by_episode(data, 0.25, 5);
+  EXPECT_EQ(a.train, b.train);
+  EXPECT_EQ(a.validation, b.validation);
+  EXPECT_EQ(a.train.size() + a.validation.size(), data.num_states());
+  EXPECT_EQ(a.validation.size(), 5u * 4u);  // round(0.25 * 20 episodes) = 5 episodes
+  std::set<std::pair<uint32_t, uint32_t>> val_episodes;
+  for (const StateRef& r : a.validation) val_episodes.insert({r.shard, data.step(r).episode});
+  for (const StateRef& r : a.train) EXPECT_EQ(val_episodes.count({r.shard, data.step(r).episode}), 0u);
+  EXPECT_NE(split_by_episode(data, 0.25, 6).validation, a.validation);
+  EXPECT_TRUE(split_by_episode(data, 0, 5).validation.empty());
+}
+
+TEST_F(TrainerTest, ShuffleDependsOnSeedAndEpochOnly) {
+  std::vector<StateRef> states;
+  for (uint32_t i = 0; i < 50; ++i) states.push_back({0, i});
+  EXPECT_EQ(shuffled(states, 1, 3), shuffled(states, 1, 3));
+  EXPECT_NE(shuffled(states, 1, 3), shuffled(states, 1, 4));
+  EXPECT_NE(shuffled(states, 2, 3), shuffled(states, 1, 3));
+  auto s = shuffled(states, 1, 3);
+  std::sort(s.begin(), s.end(), [](StateRef a, StateRef b) { return a.row < b.row; });
+  EXPECT_EQ(s, states);  // a permutation
+}
+
+// ---- training ----------------------------------------------------------------------------
+
+TEST_F(TrainerTest, LossGoesDownAndValidationAccuracyRises) {
+  const std::string d = dataset("d", 1, 10, 8);
+  for (ModelKind kind : {ModelKind::gated_attention, ModelKind::concat}) {
+    TrainOptions o = options(d, path("c.h5"));
+    o.model = kind;
+    o.epochs = 4;
+    const TrainResult r = train(o);
+    ASSERT_EQ(r.epochs.size(), 4u);
+    EXPECT_LT(r.epochs.back().train_loss, 0.5 * r.epochs.front().train_loss) << model_kind_name(kind);
+    EXPECT_GE(r.epochs.back().val_accuracy, 0.9) << model_kind_name(kind);
+    EXPECT_EQ(r.validation_episodes, 2u);
+    EXPECT_EQ(r.train_states + r.validation_states, 80u);
+    const Checkpoint c = load_checkpoint(path("c.h5"));
+    EXPECT_EQ(c.epoch, 4);
+    EXPECT_EQ(c.model_kind, model_kind_name(kind));
+  }
+}
+
+TEST_F(TrainerTest, SameSeedAndThreadsGiveTheSameWeights) {
+  const std::string d = dataset("d");
+  TrainOptions o = options(d, path("a.h5"));
+  o.threads = 2;
+  train(o);
+  o.out = path("b.h5");
+  o.prefetch = false;  // reading on the training thread changes nothing
+  train(o);
+  expect_same_tensors(load_checkpoint(path("a.h5")), load_checkpoint(path("b.h5")));
+  o.out = path("c.h5");
+  o.seed = 4;
+  train(o);
+  EXPECT_NE(load_checkpoint(path("a.h5")).parameters[0].values, load_checkpoint(path("c.h5")).parameters[0].values);
+}
+
+TEST_F(TrainerTest, ResumeEqualsAnUninterruptedRun) {
+  const std::string d = dataset("d");
+  TrainOptions o = options(d, path("whole.h5"));
+  o.threads = 2;
+  o.epochs = 3;
+  const TrainResult whole = train(o);
+  // The same run stopped after 1 epoch, then resumed twice (1 -> 2 -> 3).
+  o.out = path("part.h5");
+  o.epochs = 1;
+  train(o);
+  o.resume = path("part.h5");
+  o.epochs = 2;
+  train(o);
+  o.epochs = 3;
+  const TrainResult resumed = train(o);
+  expect_same_tensors(load_checkpoint(path("whole.h5")), load_checkpoint(path("part.h5")));
+  ASSERT_EQ(resumed.epochs.size(), 3u);
+  for (int e = 0; e < 3; ++e) {
+    EXPECT_EQ(resumed.epochs[e].train_loss, whole.epochs[e].train_loss);
+    EXPECT_EQ(resumed.epochs[e].val_accuracy, whole.epochs[e].val_accuracy);
+  }
+  // Resuming needs the same run: another seed or model is refused, naming the file.
+  o.seed = 99;
+  EXPECT_EQ(error_of([&] { train(o); }),
+            path("part.h5") + ": cannot resume with --seed 99: the checkpoint was trained with --seed 3");
+  o.seed = 3;
+  o.model = ModelKind::concat;
+  EXPECT_EQ(error_of([&] { train(o); }), path("part.h5") + ": checkpoint is a ga model, expected concat");
+  o.model = ModelKind::gated_attention;
+  o.data = {dataset("other", 2)};
+  EXPECT_TRUE(contains(error_of([&] { train(o); }), "cannot resume on other data")) << error_of([&] { train(o); });
+}
+
+TEST_F(TrainerTest, ZeroEpochsWritesTheInitialisedCheckpoint) {
+  const std::string d = dataset("d");
+  TrainOptions o = options(d, path("zero.h5"));
+  o.epochs = 0;
+  const TrainResult r = train(o);
+  EXPECT_TRUE(r.epochs.empty());
+  const Checkpoint c = load_checkpoint(path("zero.h5"));
+  EXPECT_EQ(c.epoch, 0);
+  // The same weights as the first checkpoint of a real run with that seed...
+  o.epochs = 1;
+  o.out = path("one.h5");
+  int calls = 0;
+  Checkpoint before;
+  o.on_batch = [&](int, size_t, double, Model& m) {
+    if (calls++ == 0) before = make_checkpoint(m);
+  };
+  train(o);
+  for (size_t i = 0; i < c.parameters.size(); ++i) EXPECT_EQ(c.parameters[i].values, before.parameters[i].values);
+  // ... whose optimiser state starts at zero.
+  for (const auto& t : c.optimizer.at("square_avg"))
+    for (float v : t.values) ASSERT_EQ(v, 0.0f);
+}
+
+TEST_F(TrainerTest, ABatchLargerThanTheDataTakesAllOfIt) {
+  const std::string d = dataset("d", 1, 3, 4);
+  TrainOptions o = options(d, path("c.h5"));
+  o.val_fraction = 0;
+  o.batch = 1000;
+  o.epochs = 2;
+  std::vector<size_t> batches;
+  o.on_batch = [&](int, size_t b, double, Model& m) {
+    batches.push_back(b);
+    EXPECT_EQ(m.batch(), 12);
+  };
+  const TrainResult r = train(o);
+  EXPECT_EQ(batches, (std::vector<size_t>{0, 0}));  // one batch per epoch
+  EXPECT_TRUE(std::isnan(r.epochs.back().val_accuracy));
+  EXPECT_TRUE(contains(load_checkpoint(path("c.h5")).optimizer_json, "\"step\":2"));
+}
+
+TEST_F(TrainerTest, ANaNLossStopsAndKeepsTheLastGoodCheckpoint) {
+  const std::string d = dataset("d");
+  TrainOptions o = options(d, path("c.h5"));
+  o.epochs = 3;
+  o.on_batch = [](int epoch, size_t batch, double, Model& m) {
+    if (epoch == 2 && batch == 1) m.parameter("policy.bias").value[0] = std::numeric_limits<float>::quiet_NaN();
+  };
+  const std::string msg = error_of([&] { train(o); });
+  EXPECT_TRUE(contains(msg, "loss is NaN at epoch 2, batch 3")) << msg;
+  EXPECT_TRUE(contains(msg, path("c.h5") + " keeps the checkpoint of epoch 1")) << msg;
+  const Checkpoint c = load_checkpoint(path("c.h5"));
+  EXPECT_EQ(c.epoch, 1);
+  for (const auto& t : c.parameters)
+    for (float v : t.values) ASSERT_TRUE(std::isfinite(v)) << t.name;
+  for (const auto& e : fs::directory_iterator(dir_)) EXPECT_FALSE(contains(e.path().string(), ".tmp-"));
+}
+
+TEST_F(TrainerTest, AHugeLearningRateDivergesWithAClearError) {
+  const std::string d = dataset("d");
+  TrainOptions o = options(d, path("c.h5"));
+  o.lr = 1e30;
+  o.epochs = 3;
+  const std::string msg = error_of([&] { train(o); });
+  EXPECT_TRUE(contains(msg, "training diverged")) << msg;
+  EXPECT_TRUE(std::isfinite(load_checkpoint(path("c.h5")).parameters[0].values[0]));
+}
+
+TEST_F(TrainerTest, BadOptionsAreOneLineErrors) {
+  const std::string d = dataset("d");
+  TrainOptions o = options(d, path("c.h5"));
+  o.lr = std::nan("");
+  EXPECT_EQ(error_of([&] { train(o); }), "--lr must be a positive number");
+  o = options(d, path("c.h5"));
+  o.val_fraction = 1;
+  EXPECT_EQ(error_of([&] { train(o); }), "--val-fraction must be in [0, 1)");
+  o = options(path("nowhere"), path("c.h5"));
+  EXPECT_TRUE(contains(error_of([&] { train(o); }), path("nowhere"))) << error_of([&] { train(o); });
+}
+
+TEST_F(TrainerTest, WarmStartBeginsFromTheCheckpointsWeights) {
+  const std::string d = dataset("d");
+  TrainOptions o = options(d, path("round1.h5"));
+  train(o);
+  const Checkpoint round1 = load_checkpoint(path("round1.h5"));
+  TrainOptions w = options(d, path("round2.h5"));
+  w.warm_start = path("round1.h5");
+  w.epochs = 0;
+  train(w);
+  const Checkpoint start = load_checkpoint(path("round2.h5"));
+  EXPECT_EQ(start.epoch, 0);
+  expect_same_tensors(round1, start);
+  w.data = {dataset("bigger", 2, 6, 6, kH, kW, 50)};  // a later round sees more data
+  w.epochs = 1;
+  EXPECT_NO_THROW(train(w));
+}
+
+// ---- checkpoints of real models ------------------------------------------------------------
+
+TEST_F(TrainerTest, CheckpointNamesAndShapesAreTorchsStateDict) {
+  const size_t V = Catalog::standard().vocabulary().size();
+  for (ModelKind kind : {ModelKind::gated_attention, ModelKind::concat}) {
+    ModelConfig mc;
+    mc.kind = kind;  // the paper's 168x300
+    Model model(mc, 1);
+    const std::string file = path("paper.h5");
+    save_checkpoint(file, make_checkpoint(model));
+    h5::File f = h5::File::open_read(file);
+    std::vector<std::pair<std::string, std::vector<uint64_t>>> expected = {
+        {"conv1.weight", {128, 3, 8, 8}}, {"conv1.bias", {128}},  {"conv2.weight", {64, 128, 4, 4}},
+        {"conv2.bias", {64}},             {"conv3.weight", {64, 64, 4, 4}}, {"conv3.bias", {64}},
+        {"embedding.weight", {V, 32}},    {"gru.weight_ih_l0", {768, 32}}, {"gru.weight_hh_l0", {768, 256}},
+        {"gru.bias_ih_l0", {768}},        {"gru.bias_hh_l0", {768}}};
+    if (kind == ModelKind::gated_attention) {
+      expected.push_back({"attention.weight", {64, 256}});
+      expected.push_back({"attention.bias", {64}});
+      expected.push_back({"fc.weight", {512, 8704}});
+    } else {
+      expected.push_back({"fc.weight", {512, 8960}});
+    }
+    expected.push_back({"fc.bias", {512}});
+    expected.push_back({"policy.weight", {3, 512}});
+    expected.push_back({"policy.bias", {3}});
+    std::vector<std::string> names;
+    for (const auto& [name, shape] : expected) {
+      EXPECT_EQ(f.shape_of(name), shape) << name;
+      names.push_back(name);
+    }
+    std::sort(names.begin(), names.end());
+    EXPECT_EQ(f.dataset_names("/"), names) << "no other tensor at the root";
+    EXPECT_EQ(f.read_string_attr(f.id(), "model_kind"), model_kind_name(kind));
+    EXPECT_EQ(f.read_int_attr(f.id(), "image_height"), 168);
+    EXPECT_EQ(f.read_int_attr(f.id(), "image_width"), 300);
+    // And it loads back into a model, value for value.
+    Model again(mc, 2);
+    load_parameters(file, load_checkpoint(file), again);
+    for (size_t i = 0; i < model.parameters().size(); ++i)
+      EXPECT_EQ(again.parameters()[i]->value, model.parameters()[i]->value);
+  }
+}
+
+TEST_F(TrainerTest, TrainingCheckpointsHoldOptimizerStateUnderTheSameNames) {
+  const std::string d = dataset("d");
+  TrainOptions o = options(d, path("c.h5"));
+  o.epochs = 1;
+  o.momentum = 0.5;
+  o.centered = true;
+  train(o);
+  h5::File f = h5::File::open_read(path("c.h5"));
+  EXPECT_EQ(f.group_names("optimizer"), (std::vector<std::string>{"grad_avg", "momentum_buffer", "square_avg"}));
+  for (const std::string& kind : {"grad_avg", "momentum_buffer", "square_avg"}) {
+    EXPECT_EQ(f.shape_of("optimizer/" + kind + "/conv1.weight"), f.shape_of("conv1.weight"));
+    EXPECT_EQ(f.shape_of("optimizer/" + kind + "/policy.bias"), f.shape_of("policy.bias"));
+  }
+  EXPECT_EQ(f.read_int_attr(f.id(), "epoch"), 1);
+  EXPECT_EQ(f.read_int_attr(f.id(), "format_version"), kCheckpointFormatVersion);
+  const std::string vocab = f.read_string_attr(f.id(), "vocabulary");
+  EXPECT_TRUE(contains(vocab, "\"Go\"") || contains(vocab, "\"go\"")) << vocab;
+  EXPECT_TRUE(contains(f.read_string_attr(f.id(), "train_config"), "\"lr\""));
+}
+
+TEST_F(TrainerTest, WrongModelOrImageSizeIsAClearError) {
+  const std::string d = dataset("d");
+  TrainOptions o = options(d, path("ga.h5"));
+  o.epochs = 0;
+  train(o);
+  ModelConfig mc;
+  mc.kind = ModelKind::concat;
+  mc.height = kH;
+  mc.width = kW;
+  Model concat(mc);
+  EXPECT_EQ(error_of([&] { load_parameters(path("ga.h5"), load_checkpoint(path("ga.h5")), concat); }),
+            path("ga.h5") + ": checkpoint is a ga model, expected concat");
+  // Predict on data of another size.
+  const std::string big = dataset("big", 1, 2, 3, 56, 80);
+  PredictOptions p{path("ga.h5"), {big}, path("p.h5"), 16, 1, false};
+  EXPECT_EQ(error_of([&] { predict(p); }), path("ga.h5") + ": checkpoint image size 48x64, data is 56x80");
+  EXPECT_FALSE(fs::exists(path("p.h5")));
+  // Warm start from a checkpoint of another size.
+  TrainOptions w = options(big, path("w.h5"));
+  w.warm_start = path("ga.h5");
+  EXPECT_EQ(error_of([&] { train(w); }), path("ga.h5") + ": checkpoint image size 48x64, data is 56x80");
+}
+
+// ---- predict and the learned policy --------------------------------------------------------
+
+TEST_F(TrainerTest, PredictWritesEveryStateInDatasetOrder) {
+  const std::string d = dataset("d", 2, 3, 5);
+  for (ModelKind kind : {ModelKind::gated_attention, ModelKind::concat}) {
+    TrainOptions o = options(d, path("c.h5"));
+    o.model = kind;
+    o.epochs = 1;
+    train(o);
+    PredictOptions p{path("c.h5"), {d}, path("p.h5"), 7, 1, false};
+    const PredictResult r = predict(p);
+    EXPECT_EQ(r.states, 30u);
+    h5::File f = h5::File::open_read(path("p.h5"));
+    std::vector<uint64_t> shape;
+    const std::vector<float> probs = f.read_float("probabilities", &shape);
+    EXPECT_EQ(shape, (std::vector<uint64_t>{30, 3}));
+    const bool ga = kind == ModelKind::gated_attention;
+    EXPECT_EQ(f.exists("attention"), ga);
+    std::vector<float> attention;
+    if (ga) {
+      attention = f.read_float("attention", &shape);
+      EXPECT_EQ(shape, (std::vector<uint64_t>{30, 64}));
+    }
+    const std::vector<int32_t> shard = f.read_int32("shard"), row = f.read_int32("row");
+    for (int i = 0; i < 30; ++i) {
+      EXPECT_EQ(shard[i], i / 15);
+      EXPECT_EQ(row[i], i % 15);
+      EXPECT_NEAR(probs[3 * i] + probs[3 * i + 1] + probs[3 * i + 2], 1.0f, 1e-5f);
+    }
+    // One state against the model run on its own.
+    TrainingData data({d});
+    auto model = load_model(path("c.h5"));
+    BatchStream one(data, {StateRef{1, 4}}, 1, false);
+    Batch b;
+    ASSERT_TRUE(one.next(b));
+    model->forward(b.images.data(), b.tokens, b.layout);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(probs[3 * 19 + c], model->probabilities()[c], 1e-5f);
+    if (ga)
+      for (int c = 0; c < 64; ++c) EXPECT_NEAR(attention[64 * 19 + c], model->attention()[c], 1e-5f);
+  }
+}
+
+TEST_F(TrainerTest, LearnedPolicyActsAsTheArgmaxOfTheNetwork) {
+  const std::string d = dataset("d", 1, 4, 5);
+  TrainOptions o = options(d, path("c.h5"));
+  o.epochs = 3;
+  o.val_fraction = 0;
+  train(o);
+  TrainingData data({d});
+  const auto& shard = data.shards()[0];
+  // Observations: the dataset's frames with episodes of their instructions.
+  const size_t n = shard.num_steps();
+  std::vector<uint8_t> frames(n * shard.frame_bytes());
+  std::vector<Episode> episodes(n);
+  std::vector<AgentState> states(n);
+  std::vector<Observation> obs(n);
+  std::vector<std::vector<int>> tokens(n);
+  for (size_t i = 0; i < n; ++i) {
+    shard.read_frame(i, frames.data() + i * shard.frame_bytes());
+    const auto& ep = shard.episodes()[shard.steps()[i].episode];
+    episodes[i].instruction_id = ep.instruction_id;
+    tokens[i] = Catalog::standard().instruction(ep.instruction_id).tokens;
+    obs[i] = Observation{&episodes[i], &states[i], frames.data() + i * shard.frame_bytes()};
+  }
+  auto policy = load_learned_policy(path("c.h5"), 1);
+  EXPECT_EQ(policy->height(), kH);
+  EXPECT_EQ(policy->width(), kW);
+  EXPECT_TRUE(policy->needs_frames());
+  std::vector<Action> actions, again;
+  policy->act(obs, actions);
+  policy->act(obs, again);
+  EXPECT_EQ(actions, again);  // deterministic
+  // The network on the same batch, by hand.
+  auto model = load_model(path("c.h5"));
+  std::vector<float> x(frames.size());
+  for (size_t k = 0; k < x.size(); ++k) x[k] = frames[k] / 255.0f;
+  model->forward(x.data(), tokens, FrameLayout::hwc);
+  size_t agree_with_oracle = 0;
+  for (size_t i = 0; i < n; ++i) {
+    EXPECT_EQ(static_cast<int>(actions[i]), argmax(model->probabilities() + 3 * i, 3)) << i;
+    agree_with_oracle += static_cast<int>(actions[i]) == shard.steps()[i].oracle_action;
+  }
+  EXPECT_GT(agree_with_oracle, n / 2);  // it learned something: the bar tells the action
+  // A batch larger than the policy's chunk is split, with the same result.
+  LearnedPolicy small(load_model(path("c.h5")), 1, 3);
+  std::vector<Action> chunked;
+  small.act(obs, chunked);
+  EXPECT_EQ(chunked, actions);
+}
+
+// ---- the command line ---------------------------------------------------------------------
+
+struct CommandRun {
+  int code;
+  std::string out, err;
+};
+
+CommandRun run(const std::string& args, const std::string& dir) {
+  const std::string out = dir + "/stdout.txt", err = dir + "/stderr.txt";
+  const int status = std::system((std::string(RAYGATE_BINARY) + " " + args + " >" + out + " 2>" + err).c_str());
+  auto slurp = [](const std::string& p) {
+    std::ifstream f(p);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+  };
+  return {WEXITSTATUS(status), slurp(out), slurp(err)};
+}
+
+TEST_F(TrainerTest, CommandLineTrainsResumesAndPredicts) {
+  const std::string d = dataset("d");
+  const std::string ck = path("cli.h5");
+  CommandRun r = run("train --data " + d + " --model concat --epochs 1 --batch 8 --seed 2 --threads 1 --loss ce --out " + ck +
+                  " --json",
+              dir_.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "\"epochs_done\":1")) << r.out;
+  EXPECT_TRUE(contains(r.err, "epoch 1/1")) << r.err;
+  EXPECT_TRUE(contains(r.err, "samples/s")) << r.err;
+  EXPECT_TRUE(contains(r.err, "val accuracy")) << r.err;
+  // Resume to 2 epochs with only --epochs given: the rest comes from the checkpoint.
+  r = run("train --resume " + ck + " --epochs 2 --quiet", dir_.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Checkpoint c = load_checkpoint(ck);
+  EXPECT_EQ(c.epoch, 2);
+  EXPECT_EQ(c.model_kind, "concat");
+  EXPECT_TRUE(contains(c.train_config_json, "\"loss\":\"cross-entropy\"")) << c.train_config_json;
+
+  r = run("predict --threads 1 --checkpoint " + ck + " --data " + d + " --out " + path("p.h5") + " --json", dir_.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "\"states\":36")) << r.out;
+
+  // Bad input: one line, exit 1, no HDF5 stack.
+  std::ofstream(path("junk.h5")) << "not a checkpoint";
+  r = run("predict --checkpoint " + path("junk.h5") + " --data " + d + " --out " + path("q.h5"), dir_.string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err, "raygate: error: " + path("junk.h5") + ": not an HDF5 file\n");
+  r = run("train --data " + d + " --out " + path("x.h5") + " --lr nan", dir_.string());
+  EXPECT_NE(r.code, 0);
+  r = run("train --data " + d + " --out " + path("x.h5") + " --model lstm", dir_.string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_TRUE(contains(r.err, "--model")) << r.err;
+}
+
+// PyTorch loads the checkpoint and agrees with `raygate predict` (when torch is installed).
+TEST_F(TrainerTest, PyTorchLoadsTheCheckpointAndAgrees) {
+  if (std::system("/usr/bin/python3 -c 'import torch, h5py' >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "/usr/bin/python3 has no torch";
+  const std::string d = dataset("d", 2, 2, 4);
+  for (const char* model : {"ga", "concat"}) {
+    const std::string ck = path(std::string(model) + ".h5"), preds = path(std::string(model) + "-p.h5");
+    CommandRun r = run(std::string("train --data ") + d + " --model " + model + " --epochs 1 --batch 4 --threads 1 --quiet --out " + ck,
+                dir_.string());
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run("predict --quiet --threads 1 --checkpoint " + ck + " --data " + d + " --out " + preds, dir_.string());
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string cmd = std::string("/usr/bin/python3 ") + RAYGATE_SOURCE_DIR + "/scripts/load_checkpoint.py " + ck +
+                            " --compare " + preds + " --data " + d + " >" + path("py.txt") + " 2>&1";
+    const int status = std::system(cmd.c_str());
+    std::ifstream f(path("py.txt"));
+    std::stringstream s;
+    s << f.rdbuf();
+    EXPECT_EQ(WEXITSTATUS(status), 0) << s.str();
+    EXPECT_TRUE(contains(s.str(), "compared 16 states")) << s.str();
+  }
+}
+
+}  // namespace
+}  // namespace raygate::train
