@@ -1,0 +1,285 @@
+// The BC/DAgger loop at a tiny image size: the beta schedule, one shard per round with its
+// round and beta, who acted consistent with beta, growing training data, the MT curve, and
+// resume after a kill -9 (the same final weights as an uninterrupted run).
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "dataset/shard.hpp"
+#include "generator/mixture_policy.hpp"
+#include "generator/seeds.hpp"
+#include "train/checkpoint.hpp"
+#include "train/dagger.hpp"
+
+namespace raygate::train {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+class DaggerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("raygate_dagger_" + std::to_string(getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  // Small enough to run in seconds: 48x64 frames (the convs' near-minimum), few episodes.
+  DaggerOptions tiny(ImitationAlgo algo, const std::string& out) const {
+    DaggerOptions o;
+    o.algo = algo;
+    o.model = ModelKind::gated_attention;
+    o.mode = Mode::Easy;
+    o.rounds = 3;
+    o.episodes_per_round = 12;
+    o.epochs = 1;
+    o.seed = 5;
+    o.env.width = 64;
+    o.env.height = 48;
+    o.batch = 16;
+    o.threads = 2;
+    o.out_dir = out;
+    o.progress = false;
+    return o;
+  }
+  fs::path dir_;
+};
+
+json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  return json::parse(in);
+}
+
+// Every tensor of two checkpoints, bit for bit.
+void expect_same_weights(const std::string& a, const std::string& b) {
+  const Checkpoint x = load_checkpoint(a), y = load_checkpoint(b);
+  ASSERT_EQ(x.parameters.size(), y.parameters.size());
+  for (size_t i = 0; i < x.parameters.size(); ++i) {
+    EXPECT_EQ(x.parameters[i].name, y.parameters[i].name);
+    EXPECT_TRUE(x.parameters[i].values == y.parameters[i].values) << x.parameters[i].name << " differs";
+  }
+}
+
+TEST(DaggerScheduleTest, BetaFallsLinearlyFromOneToZero) {
+  EXPECT_DOUBLE_EQ(round_beta(ImitationAlgo::dagger, 1, 4), 1.0);
+  EXPECT_DOUBLE_EQ(round_beta(ImitationAlgo::dagger, 2, 4), 2.0 / 3);
+  EXPECT_DOUBLE_EQ(round_beta(ImitationAlgo::dagger, 3, 4), 1.0 / 3);
+  EXPECT_DOUBLE_EQ(round_beta(ImitationAlgo::dagger, 4, 4), 0.0);
+  EXPECT_DOUBLE_EQ(round_beta(ImitationAlgo::dagger, 1, 1), 1.0);
+  for (int r = 1; r <= 4; ++r) EXPECT_DOUBLE_EQ(round_beta(ImitationAlgo::bc, r, 4), 1.0);
+  EXPECT_THROW(round_beta(ImitationAlgo::dagger, 0, 4), std::invalid_argument);
+  EXPECT_THROW(round_beta(ImitationAlgo::dagger, 5, 4), std::invalid_argument);
+  std::set<uint64_t> seeds;
+  for (int r = 1; r <= 1000; ++r) {
+    uint64_t s = round_run_seed(7, r);
+    EXPECT_LT(s, uint64_t{1} << 32);
+    seeds.insert(s);
+  }
+  EXPECT_EQ(seeds.size(), 1000u);
+  EXPECT_EQ(parse_imitation_algo("bc"), ImitationAlgo::bc);
+  EXPECT_THROW(parse_imitation_algo("a3c"), std::invalid_argument);
+}
+
+TEST_F(DaggerTest, DaggerRoundsRecordBetaAndWhoActed) {
+  DaggerOptions o = tiny(ImitationAlgo::dagger, path("run"));
+  std::vector<std::pair<std::string, int>> evaluated;
+  const DaggerResult r = run_dagger(o, [&](const std::string& ckpt, int round) {
+    evaluated.emplace_back(ckpt, round);
+    return json{{"accuracy", 0.1 * round}, {"ci_low", 0.0}, {"ci_high", 1.0}, {"episodes", 4}};
+  });
+  ASSERT_EQ(r.rounds.size(), 3u);
+  ASSERT_EQ(evaluated.size(), 3u);
+  const double betas[] = {1.0, 0.5, 0.0};
+  std::set<uint64_t> all_seeds;
+  for (int i = 0; i < 3; ++i) {
+    const RoundRecord& rec = r.rounds[i];
+    const int round = i + 1;
+    EXPECT_EQ(rec.round, round);
+    EXPECT_DOUBLE_EQ(rec.beta, betas[i]);
+    EXPECT_EQ(evaluated[i].first, path("run/round-" + std::to_string(round) + ".h5"));
+    EXPECT_TRUE(fs::exists(rec.checkpoint));
+    // The shard: in RUN_DIR/data, every episode with the round and beta, train maps of this round's seed.
+    EXPECT_EQ(fs::path(rec.shard).parent_path(), fs::path(path("run/data")));
+    dataset::ShardReader shard(rec.shard);
+    ASSERT_EQ(shard.episodes().size(), 12u);
+    for (size_t e = 0; e < shard.episodes().size(); ++e) {
+      const auto& ep = shard.episodes()[e];
+      EXPECT_EQ(ep.round, round);
+      EXPECT_FLOAT_EQ(ep.beta, static_cast<float>(betas[i]));
+      EXPECT_EQ(ep.seed, episode_seed(SeedStream::Train, rec.run_seed, e));
+      EXPECT_TRUE(all_seeds.insert(ep.seed).second) << "a map seen in two rounds";
+    }
+    // Who acted: exactly the mixture's coin for (episode seed, step) against beta.
+    uint64_t oracle = 0, learner = 0;
+    for (const auto& s : shard.steps()) {
+      const bool oracle_acts = mixture_coin(shard.episodes()[s.episode].seed, s.step) < betas[i];
+      EXPECT_EQ(s.actor, static_cast<uint8_t>(oracle_acts ? dataset::Actor::Oracle : dataset::Actor::Learner));
+      (s.actor == static_cast<uint8_t>(dataset::Actor::Oracle) ? oracle : learner) += 1;
+      if (s.actor == static_cast<uint8_t>(dataset::Actor::Oracle)) EXPECT_EQ(s.action, s.oracle_action);
+    }
+    EXPECT_EQ(oracle, rec.oracle_steps);
+    EXPECT_EQ(learner, rec.learner_steps);
+    EXPECT_EQ(oracle + learner, shard.num_steps());
+    if (round == 1) EXPECT_EQ(learner, 0u);
+    if (round == 3) EXPECT_EQ(oracle, 0u);
+    if (round == 2) {  // beta 0.5: a share within 4 standard deviations
+      const double n = static_cast<double>(oracle + learner);
+      EXPECT_NEAR(oracle / n, 0.5, 4 * std::sqrt(0.25 / n));
+    }
+    // Round r trained on the shards of rounds 1..r.
+    const Checkpoint header = load_checkpoint_header(rec.checkpoint);
+    const json state = json::parse(header.trainer_state_json);
+    EXPECT_EQ(state["data"].size(), static_cast<size_t>(round)) << state["data"].dump();
+    const json config = json::parse(header.train_config_json);
+    EXPECT_EQ(config["warm_start"].get<std::string>(),
+              round == 1 ? std::string() : path("run/round-" + std::to_string(round - 1) + ".h5"));
+  }
+  expect_same_weights(path("run/final.h5"), path("run/round-3.h5"));
+  // The curve and the state file.
+  const json curve = read_json(path("run/curve.json"));
+  ASSERT_EQ(curve.size(), 3u);
+  EXPECT_DOUBLE_EQ(curve[2]["accuracy"].get<double>(), 0.30000000000000004);
+  EXPECT_DOUBLE_EQ(curve[1]["beta"].get<double>(), 0.5);
+  const json state = read_json(path("run/state.json"));
+  EXPECT_TRUE(state["finished"].get<bool>());
+  EXPECT_EQ(state["rounds"].size(), 3u);
+  // Nothing temporary is left behind.
+  for (auto& e : fs::recursive_directory_iterator(path("run")))
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << e.path();
+  EXPECT_FALSE(fs::exists(path("run/round-3.partial.h5")));
+
+  // A finished run is not recomputed; other options on the same folder are refused.
+  const auto mtime = fs::last_write_time(path("run/final.h5"));
+  int calls = 0;
+  const DaggerResult again = run_dagger(o, [&](const std::string&, int) { return json{{"accuracy", ++calls}}; });
+  EXPECT_EQ(calls, 0);
+  EXPECT_EQ(again.rounds.size(), 3u);
+  EXPECT_EQ(fs::last_write_time(path("run/final.h5")), mtime);
+  DaggerOptions other = o;
+  other.epochs = 2;
+  EXPECT_THROW(run_dagger(other), std::runtime_error);
+}
+
+TEST_F(DaggerTest, BcRoundsAreAllOracle) {
+  DaggerOptions o = tiny(ImitationAlgo::bc, path("bc"));
+  o.rounds = 2;
+  o.model = ModelKind::concat;
+  const DaggerResult r = run_dagger(o);
+  ASSERT_EQ(r.rounds.size(), 2u);
+  for (const RoundRecord& rec : r.rounds) {
+    EXPECT_DOUBLE_EQ(rec.beta, 1.0);
+    EXPECT_EQ(rec.learner_steps, 0u);
+    EXPECT_GT(rec.oracle_steps, 0u);
+    EXPECT_TRUE(rec.eval.is_null());
+    dataset::ShardReader shard(rec.shard);
+    for (const auto& ep : shard.episodes()) {
+      EXPECT_EQ(ep.round, rec.round);
+      EXPECT_EQ(ep.beta, 1.0f);
+    }
+  }
+  EXPECT_EQ(load_checkpoint_header(r.final_checkpoint).model_kind, "concat");
+  EXPECT_NE(r.rounds[0].run_seed, r.rounds[1].run_seed);
+}
+
+// ---- kill -9 and resume, through the command line ----------------------------------------
+
+pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
+  pid_t pid = fork();
+  if (pid == 0) {
+    FILE* f = std::freopen(log.c_str(), "w", stderr);
+    (void)f;
+    std::freopen("/dev/null", "w", stdout);
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+}
+
+std::vector<std::string> dagger_args(const std::string& out) {
+  return {RAYGATE_BINARY, "dagger", "--algo", "dagger", "--model", "ga", "--mode", "easy", "--rounds", "2",
+          "--episodes-per-round", "8", "--epochs", "2", "--seed", "9", "--threads", "2", "--eval-episodes", "4",
+          "--width", "64", "--height", "48", "--batch", "8", "--out", out};
+}
+
+// Kills a run with SIGKILL once `ready(run_dir)` holds, then reruns it to the end.
+void kill_and_resume(const fs::path& killed, const std::function<bool(const fs::path&)>& ready, const char* what,
+                     const std::string& expect_in_log) {
+  const std::string log = killed.string() + ".log";
+  pid_t pid = spawn(dagger_args(killed.string()), log);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
+  bool hit = false;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (ready(killed)) {
+      hit = true;
+      break;
+    }
+    int status;
+    if (waitpid(pid, &status, WNOHANG) == pid) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_TRUE(hit) << "the run ended before " << what;
+  kill(pid, SIGKILL);
+  EXPECT_EQ(wait_exit(pid), -SIGKILL);
+  ASSERT_FALSE(fs::exists(killed / "final.h5"));
+
+  ASSERT_EQ(wait_exit(spawn(dagger_args(killed.string()), log + "2")), 0);
+  std::ifstream in(log + "2");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("resuming"), std::string::npos) << text;
+  EXPECT_NE(text.find(expect_in_log), std::string::npos) << text;
+  EXPECT_EQ(read_json(killed / "state.json")["rounds"].size(), 2u);
+}
+
+// Two kills: between rounds (after round 1's state file), and inside round 2's training
+// (after its first epoch's checkpoint). Both resumed runs end with the uninterrupted run's
+// weights and curve.
+TEST_F(DaggerTest, ResumesAfterKillToTheSameWeights) {
+  const fs::path whole = dir_ / "whole";
+  ASSERT_EQ(wait_exit(spawn(dagger_args(whole.string()), (dir_ / "whole.log").string())), 0);
+  kill_and_resume(dir_ / "between", [](const fs::path& run) { return fs::exists(run / "state.json"); },
+                  "round 1 finished", "resuming " + (dir_ / "between").string() + " after round 1");
+  kill_and_resume(
+      dir_ / "inside",
+      [](const fs::path& run) {
+        const fs::path partial = run / "round-2.partial.h5";
+        if (!fs::exists(partial)) return false;
+        try {
+          return load_checkpoint_header(partial.string()).epoch >= 1;
+        } catch (const std::exception&) {
+          return false;
+        }
+      },
+      "round 2's first epoch", "training 2 epochs over 2 shards (resuming)");
+  for (const char* run : {"between", "inside"}) {
+    SCOPED_TRACE(run);
+    expect_same_weights((dir_ / run / "final.h5").string(), (whole / "final.h5").string());
+    EXPECT_EQ(read_json(dir_ / run / "curve.json"), read_json(whole / "curve.json"));
+  }
+}
+
+}  // namespace
+}  // namespace raygate::train
