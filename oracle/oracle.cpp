@@ -19,8 +19,19 @@ constexpr double kClearanceMargin = 8;
 constexpr double kOutward = kPi / 12;
 // The lookahead overrides the rule only when that saves more than this many actions.
 constexpr int kDetourSlack = 1;
-// The search fallback gives up after this many expanded states (a few milliseconds).
-constexpr int kSearchBudget = 20000;
+// The search fallback gives up after this many expanded states (under a millisecond; the
+// largest successful search in 2,000 episodes per mode expanded about 500).
+constexpr int kSearchBudget = 5000;
+
+// Cheaper than std::hypot and std::remainder (glibc's are careful about overflow and exact
+// halves, which the oracle's geometry does not need); the world's own step decides what
+// happens, so these only steer.
+inline double distance(double dx, double dy) { return std::sqrt(dx * dx + dy * dy); }
+inline double wrap(double a) {  // into (-pi, pi], for angles within a few turns of it
+  while (a > kPi) a -= 2 * kPi;
+  while (a <= -kPi) a += 2 * kPi;
+  return a;
+}
 
 }  // namespace
 
@@ -52,7 +63,7 @@ std::string Oracle::name() const { return std::string("oracle-") + to_string(var
 double Oracle::aim_heading(const Episode& e, const Pose& p) const {
   const Placement& target = e.target();
   const double tx = target.x - p.x, ty = target.y - p.y;
-  const double d = std::hypot(tx, ty);
+  const double d = distance(tx, ty);
   const double to_target = std::atan2(ty, tx);
   if (d <= 0) return p.heading;
   const double ux = tx / d, uy = ty / d;
@@ -83,12 +94,12 @@ double Oracle::aim_heading(const Episode& e, const Pose& p) const {
   // Aim at a tangent of the blocking disc: the side nearer the target's bearing, unless
   // that tangent leads out of the room or into another disc and the other does not.
   const double wx = e.objects[block].x - p.x, wy = e.objects[block].y - p.y;
-  const double rho = std::hypot(wx, wy);
+  const double rho = distance(wx, wy);
   const double to_blocker = std::atan2(wy, wx);
   const double half = rho > clearance_ ? std::asin(clearance_ / rho) : kPi / 2 + kOutward;
   const double reach = rho > clearance_ ? std::sqrt(rho * rho - clearance_ * clearance_) : config_.step_length;
-  double sides[2] = {wrap_angle(to_blocker + half), wrap_angle(to_blocker - half)};
-  if (std::abs(wrap_angle(sides[1] - to_target)) < std::abs(wrap_angle(sides[0] - to_target)))
+  double sides[2] = {wrap(to_blocker + half), wrap(to_blocker - half)};
+  if (std::abs(wrap(sides[1] - to_target)) < std::abs(wrap(sides[0] - to_target)))
     std::swap(sides[0], sides[1]);
   auto usable = [&](double heading) {
     const double dx = std::cos(heading), dy = std::sin(heading);
@@ -104,7 +115,7 @@ double Oracle::aim_heading(const Episode& e, const Pose& p) const {
 Action Oracle::rule(const Episode& e, const AgentState& s) const {
   if (variant_ == OracleVariant::Scan && !in_field_of_view(config_, s.pose, e.target(), *catalog_))
     return Action::TurnLeft;
-  const double error = wrap_angle(aim_heading(e, s.pose) - s.pose.heading);
+  const double error = wrap(aim_heading(e, s.pose) - s.pose.heading);
   // Turn whenever turning reduces the heading error: |error - turn| < |error|.
   if (error > turn_ / 2) return Action::TurnLeft;
   if (error < -turn_ / 2) return Action::TurnRight;
@@ -120,19 +131,28 @@ int Oracle::actions_to_success(const Episode& e, AgentState s, Action first, int
   step(config_, e, s, first);
   while (!s.done()) {
     if (s.steps - start >= give_up) return kNever;
+    if (s.steps + forward_steps_needed(e, s.pose) > config_.max_steps) return kNever;  // out of time
     step(config_, e, s, rule(e, s));
   }
   return s.outcome == Outcome::Success ? s.steps - start : kNever;
 }
 
+int Oracle::forward_steps_needed(const Episode& e, const Pose& p) const {
+  // Each forward step moves at most step_length, walls or not.
+  const double d = distance(e.target().x - p.x, e.target().y - p.y);
+  return d <= config_.reach_radius
+             ? 0
+             : static_cast<int>(std::ceil((d - config_.reach_radius) / config_.step_length - 1e-9));
+}
+
 int Oracle::lower_bound(const Episode& e, const Pose& p) const {
   const double dx = e.target().x - p.x, dy = e.target().y - p.y;
-  const double d = std::hypot(dx, dy);
+  const double d = distance(dx, dy);
   if (d <= config_.reach_radius) return 0;
   // Each forward step closes at most step_length; the heading must come within the angle
   // the reach disc subtends before the steps can end inside it.
   const int forward = static_cast<int>(std::ceil((d - config_.reach_radius) / config_.step_length - 1e-9));
-  const double error = std::abs(wrap_angle(std::atan2(dy, dx) - p.heading));
+  const double error = std::abs(wrap(std::atan2(dy, dx) - p.heading));
   const double tolerance = std::asin(config_.reach_radius / d);
   const int turns = error > tolerance ? static_cast<int>(std::ceil((error - tolerance) / turn_ - 1e-9)) : 0;
   return forward + turns;
@@ -143,6 +163,9 @@ Action Oracle::action(const Episode& e, const AgentState& s) const {
   if (variant_ == OracleVariant::Scan && !in_field_of_view(config_, s.pose, e.target(), *catalog_))
     return Action::TurnLeft;
   const Action base = rule(e, s);
+  // Too far to arrive before the step limit whatever is done (a learner's detour in DAgger):
+  // the rule's action is the label.
+  if (s.steps + forward_steps_needed(e, s.pose) > config_.max_steps) return base;
   const int base_count = actions_to_success(e, s, base, kNever);
   const int lower = lower_bound(e, s.pose);
   if (base_count <= lower + kDetourSlack) return base;

@@ -48,7 +48,10 @@ class Oracle final : public Policy {
   // successful action sequence (A* with the world's own step), if one is found in budget.
   std::optional<Action> search(const Episode& episode, const AgentState& state) const;
   double aim_heading(const Episode& episode, const Pose& pose) const;
+  // Actions needed at least to reach the target: forward steps (exact bound), plus turns
+  // (exact in open space; sliding along a wall can beat it).
   int lower_bound(const Episode& episode, const Pose& pose) const;
+  int forward_steps_needed(const Episode& episode, const Pose& pose) const;
 
   EnvConfig config_;
   OracleVariant variant_;
