@@ -1,6 +1,7 @@
 #include "dataset/hdf5_io.hpp"
 
 #include <algorithm>
+#include <cstdio>
 
 namespace raygate::dataset::h5 {
 namespace {
@@ -90,6 +91,11 @@ std::string last_error() {
     const size_t colon = desc.find(':');
     desc = desc.substr(0, colon) + ": " + desc.substr(at + key.size(), end - at - key.size());
   }
+  // "truncated file: eof = 100, sblock->base_addr = 0, stored_eof = 5000" -> "truncated file: 100 of 5000 bytes"
+  unsigned long long eof = 0, base = 0, stored = 0;
+  if (std::sscanf(desc.c_str(), "truncated file: eof = %llu, sblock->base_addr = %llu, stored_eof = %llu", &eof, &base,
+                  &stored) == 3)
+    desc = "truncated file: " + std::to_string(eof) + " of " + std::to_string(stored) + " bytes";
   return one_line(desc);
 }
 
@@ -288,7 +294,11 @@ void write_attribute(hid_t obj, const std::string& name, const std::string& valu
   w.check(H5Awrite(attr.get(), type.get(), padded.data()), "cannot write attribute '" + name + "'");
 }
 
-bool has_attribute(hid_t obj, const std::string& name) { return H5Aexists(obj, name.c_str()) > 0; }
+bool has_attribute(hid_t obj, const std::string& name, const Where& w) {
+  const htri_t exists = H5Aexists(obj, name.c_str());
+  if (exists < 0) w.fail_hdf5("cannot read the attributes");
+  return exists > 0;
+}
 
 int64_t read_int_attribute(hid_t obj, const std::string& name, const Where& w) {
   Id attr = open_attribute(obj, name, w);

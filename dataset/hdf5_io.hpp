@@ -113,7 +113,7 @@ std::vector<std::string> split_strings(const std::vector<uint8_t>& bytes, size_t
 // Scalar attributes.
 void write_attribute(hid_t obj, const std::string& name, int64_t value, Dtype type, const Where& w);
 void write_attribute(hid_t obj, const std::string& name, const std::string& value, const Where& w);
-bool has_attribute(hid_t obj, const std::string& name);
+bool has_attribute(hid_t obj, const std::string& name, const Where& w);
 int64_t read_int_attribute(hid_t obj, const std::string& name, const Where& w);
 std::string read_string_attribute(hid_t obj, const std::string& name, const Where& w);
 

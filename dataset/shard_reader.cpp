@@ -123,11 +123,11 @@ void ShardReader::Impl::open() {
   const hid_t root = file.get();
 
   // Root attributes: what this file is, then the shard-wide facts.
-  const bool has_format = h5::has_attribute(root, "format");
+  const bool has_format = h5::has_attribute(root, "format", w);
   if (has_format) {
     const std::string format = h5::read_string_attribute(root, "format", w);
     if (format != schema::kFormat) w.fail("not a raygate shard (format is '" + format + "')");
-  } else if (!h5::has_attribute(root, "schema_version")) {
+  } else if (!h5::has_attribute(root, "schema_version", w)) {
     w.fail("not a raygate shard (no format or schema_version attribute)");
   }
   const int64_t version = h5::read_int_attribute(root, "schema_version", w);
@@ -146,7 +146,7 @@ void ShardReader::Impl::open() {
   const int64_t N = h5::read_int_attribute(root, "num_steps", w), E = h5::read_int_attribute(root, "num_episodes", w);
   if (N < 0 || N >= kMaxRows) w.fail("num_steps " + std::to_string(N) + " is not valid");
   if (E < 0 || E >= kMaxRows) w.fail("num_episodes " + std::to_string(E) + " is not valid");
-  if (h5::has_attribute(root, "vocabulary")) {
+  if (h5::has_attribute(root, "vocabulary", w)) {
     const auto words = nlohmann::json::parse(h5::read_string_attribute(root, "vocabulary", w), nullptr, false);
     bool ok = words.is_array();
     for (const auto& word : ok ? words : nlohmann::json::array()) ok = ok && word.is_string() && !word.empty();
