@@ -8,12 +8,14 @@
 #include "app/env_flags.hpp"
 #include "eval/accuracy.hpp"
 #include "oracle/oracle.hpp"
+#include "train/learned_policy.hpp"
 
 namespace raygate::app {
 namespace {
 
 struct EvalFlags {
   std::string policy = "oracle", oracle = "direct", mode, split = "train";
+  std::string checkpoint;  // the learned policy of this checkpoint instead of --policy
   long long episodes = 500, seed = 0;
   int threads = 0, batch = 64;
   bool json = false;
@@ -23,6 +25,7 @@ struct EvalFlags {
 // The one place that turns flags into the policy under evaluation (a --checkpoint flag
 // for the learned policy belongs here too).
 std::unique_ptr<Policy> make_policy(const EvalFlags& f, const EnvConfig& config) {
+  if (!f.checkpoint.empty()) return train::load_learned_policy(f.checkpoint, f.threads);
   if (f.policy == "oracle") return std::make_unique<Oracle>(config, parse_oracle_variant(f.oracle));
   throw std::runtime_error("unknown policy '" + f.policy + "' (expected oracle)");
 }
@@ -36,6 +39,9 @@ void add_eval(CLI::App& root) {
       "mean episode length and how failures ended");
   cmd->add_option("--policy", f->policy, "policy to evaluate: oracle")->capture_default_str();
   cmd->add_option("--oracle", f->oracle, "oracle variant: direct | scan")->capture_default_str();
+  cmd->add_option("--checkpoint", f->checkpoint,
+                  "evaluate the greedy learned policy of this checkpoint (raygate train) instead of --policy; "
+                  "frames are rendered at the checkpoint's image size");
   cmd->add_option("--mode", f->mode, "easy | medium | hard")->required();
   cmd->add_option("--split", f->split, "train (MT: the 55 train instructions) | test (ZSL: the 15 test ones)")
       ->capture_default_str();
@@ -58,6 +64,14 @@ void add_eval(CLI::App& root) {
     o.threads = thread_count(f->threads);
     o.batch_size = static_cast<int>(positive_count(f->batch, "--batch"));
     auto policy = make_policy(*f, o.config);
+    if (auto* learned = dynamic_cast<train::LearnedPolicy*>(policy.get())) {  // render what the network was trained on
+      if ((f->env.width && f->env.width != learned->width()) || (f->env.height && f->env.height != learned->height()))
+        throw std::runtime_error(f->checkpoint + ": the network takes " + std::to_string(learned->height()) + "x" +
+                                 std::to_string(learned->width()) + " frames; drop --width/--height");
+      o.config.width = learned->width();
+      o.config.height = learned->height();
+      o.config.validate();
+    }
     // A network parallelises its own batched inference; true-state policies run batches in parallel.
     o.parallelism = policy->needs_frames() ? RolloutParallelism::InsidePolicy : RolloutParallelism::Batches;
     const AccuracyReport r = evaluate_accuracy(o, *policy);
