@@ -1,0 +1,140 @@
+// Our networks against PyTorch's on the same weights and inputs: the test writes the weights
+// (as a state_dict), frames, tokens and actions to a tensor file, bench/torch_reference.py
+// runs one forward, Huber loss, backward and RMSprop step, and the results must agree.
+// Skipped when /usr/bin/python3 has no torch (Debian's python3-torch).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "generator/random.hpp"
+#include "train/model.hpp"
+#include "train/nn/threads.hpp"
+
+namespace raygate::train {
+namespace {
+
+struct Tensor {
+  std::vector<uint32_t> dims;
+  std::vector<float> data;
+};
+using Tensors = std::map<std::string, Tensor>;
+
+void write_tensor(std::ofstream& f, const std::string& name, const std::vector<uint32_t>& dims, const float* data) {
+  const uint32_t n = static_cast<uint32_t>(name.size()), nd = static_cast<uint32_t>(dims.size());
+  size_t count = 1;
+  for (uint32_t d : dims) count *= d;
+  f.write(reinterpret_cast<const char*>(&n), 4).write(name.data(), n).write(reinterpret_cast<const char*>(&nd), 4);
+  f.write(reinterpret_cast<const char*>(dims.data()), 4 * nd).write(reinterpret_cast<const char*>(data), 4 * count);
+}
+
+Tensors read_tensors(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  Tensors out;
+  uint32_t n;
+  while (f.read(reinterpret_cast<char*>(&n), 4)) {
+    std::string name(n, '\0');
+    uint32_t nd;
+    f.read(name.data(), n).read(reinterpret_cast<char*>(&nd), 4);
+    Tensor t;
+    t.dims.resize(nd);
+    f.read(reinterpret_cast<char*>(t.dims.data()), 4 * nd);
+    size_t count = 1;
+    for (uint32_t d : t.dims) count *= d;
+    t.data.resize(count);
+    f.read(reinterpret_cast<char*>(t.data.data()), 4 * count);
+    out[name] = std::move(t);
+  }
+  return out;
+}
+
+bool torch_available() { return std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") == 0; }
+
+void compare_with_torch(ModelKind kind) {
+  if (!torch_available()) GTEST_SKIP() << "no PyTorch for /usr/bin/python3 (Debian's python3-torch)";
+  nn::set_threads(2);
+  ModelConfig c;  // the real architecture, on a small image
+  c.kind = kind;
+  c.height = 60, c.width = 76;
+  Model model(c, 21);
+  const int B = 4;
+  const std::vector<std::vector<int>> instructions{{0, 1, 2, 4, 10}, {0, 1, 2, 9, 12, 5}, {0, 1, 2, 4, 10}, {0, 1, 2, 16}};
+  const std::vector<int> actions{2, 0, 1, 2};
+  Random rng(5);
+  std::vector<float> frames(static_cast<size_t>(B) * 3 * c.height * c.width);
+  for (float& v : frames) v = static_cast<float>(rng.below(256)) / 255.f;
+
+  const auto dir = std::filesystem::temp_directory_path() / ("raygate_nn_torch_" + std::to_string(::getpid()) + model_kind_name(kind));
+  std::filesystem::create_directories(dir);
+  const std::string in = (dir / "in.bin").string(), out = (dir / "out.bin").string();
+  {
+    std::ofstream f(in, std::ios::binary);
+    for (const auto* p : model.parameters()) {
+      std::vector<uint32_t> dims(p->shape.begin(), p->shape.end());
+      write_tensor(f, p->name, dims, p->data());
+    }
+    write_tensor(f, "frames", {B, 3, uint32_t(c.height), uint32_t(c.width)}, frames.data());
+    for (int b = 0; b < B; ++b) {
+      std::vector<float> t(instructions[b].begin(), instructions[b].end());
+      write_tensor(f, "tokens." + std::to_string(b), {uint32_t(t.size())}, t.data());
+    }
+    std::vector<float> a(actions.begin(), actions.end());
+    write_tensor(f, "actions", {B}, a.data());
+  }
+  const double lr = 1e-3;
+  const std::string cmd = std::string("/usr/bin/python3 ") + RAYGATE_SOURCE_DIR + "/bench/torch_reference.py compare " + in +
+                          " " + out + " --model " + model_kind_name(kind) + " --height " + std::to_string(c.height) +
+                          " --width " + std::to_string(c.width) + " --lr 0.001";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const Tensors torch = read_tensors(out);
+  std::filesystem::remove_all(dir);
+
+  RMSPropOptions o;
+  o.lr = lr;
+  RMSProp<float> optimiser(model.parameters(), o);
+  model.zero_grad();
+  model.forward(frames.data(), instructions);
+  for (int i = 0; i < B * 3; ++i) EXPECT_NEAR(model.probabilities()[i], torch.at("probabilities").data[i], 2e-6) << i;
+  for (int i = 0; i < B * 3; ++i) EXPECT_NEAR(model.logits()[i], torch.at("logits").data[i], 2e-5) << i;
+  if (kind == ModelKind::gated_attention)
+    for (int i = 0; i < B * 64; ++i) EXPECT_NEAR(model.attention()[i], torch.at("attention").data[i], 1e-6) << i;
+  const double loss = model.backward(actions.data(), LossKind::huber);
+  EXPECT_NEAR(loss, torch.at("loss").data[0], 1e-7);
+
+  for (auto* p : model.parameters()) {
+    SCOPED_TRACE(p->name);
+    const auto& g = torch.at("grad." + p->name).data;
+    ASSERT_EQ(g.size(), p->size());
+    float scale = 0;
+    for (float v : g) scale = std::max(scale, std::fabs(v));
+    for (size_t i = 0; i < g.size(); ++i) ASSERT_NEAR(p->grad[i], g[i], 1e-6f + 2e-4f * scale) << i;
+  }
+  std::map<std::string, std::vector<float>> grads;
+  for (auto* p : model.parameters()) grads[p->name] = p->grad;
+  optimiser.step();
+  // RMSprop's first step is about lr / sqrt(1 - alpha) * sign(g): exact wherever the gradient's
+  // sign is certain; where it is rounding noise only the step's size is bounded.
+  for (auto* p : model.parameters()) {
+    SCOPED_TRACE(p->name);
+    const auto& w = torch.at("step." + p->name).data;
+    const auto& g = torch.at("grad." + p->name).data;
+    float scale = 0;
+    for (float v : g) scale = std::max(scale, std::fabs(v));
+    for (size_t i = 0; i < w.size(); ++i) {
+      if (std::fabs(g[i]) > 1e-2f * scale && std::fabs(grads[p->name][i] - g[i]) < 1e-3f * std::fabs(g[i]))
+        ASSERT_NEAR(p->value[i], w[i], 1e-6f) << i;
+      else
+        ASSERT_NEAR(p->value[i], w[i], 2.1f * lr * 10) << i;
+    }
+  }
+}
+
+TEST(NnTorch, GatedAttentionMatchesPyTorch) { compare_with_torch(ModelKind::gated_attention); }
+TEST(NnTorch, ConcatMatchesPyTorch) { compare_with_torch(ModelKind::concat); }
+
+}  // namespace
+}  // namespace raygate::train
