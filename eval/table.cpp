@@ -290,7 +290,8 @@ void ExperimentConfig::validate() const {
   if (oracle != "direct" && oracle != "scan") fail("oracle must be direct or scan, not '" + oracle + "'");
   if (batch < 1) fail("batch must be at least 1");
   if (!(lr > 0) || !std::isfinite(lr)) fail("lr must be a positive number");
-  if (loss != "huber" && loss != "cross_entropy") fail("loss must be huber or cross_entropy, not '" + loss + "'");
+  if (loss != "huber" && loss != "cross-entropy") fail("loss must be huber or cross-entropy, not '" + loss + "'");
+  if (!(val_fraction >= 0 && val_fraction < 1)) fail("val_fraction must be in [0, 1)");
   env.validate();
 }
 
@@ -298,7 +299,7 @@ json ExperimentConfig::to_json() const {
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle}, {"batch", batch},
-          {"lr", lr}, {"loss", loss}, {"env", env.to_json()}};
+          {"lr", lr}, {"loss", loss}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
 ExperimentConfig ExperimentConfig::from_json(const json& j) {
@@ -307,7 +308,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   static const std::set<std::string> keys = {"name", "description", "algos", "models", "modes", "rounds",
                                              "episodes_per_round", "epochs", "eval_episodes",
                                              "curve_eval_episodes", "seed", "oracle", "batch", "lr", "loss",
-                                             "env", "expected_minutes"};
+                                             "val_fraction", "env", "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key '" + it.key() + "'");
   try {
@@ -325,6 +326,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.batch = j.value("batch", c.batch);
     c.lr = j.value("lr", c.lr);
     c.loss = j.value("loss", c.loss);
+    c.val_fraction = j.value("val_fraction", c.val_fraction);
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("experiment config: ") + e.what());
   }

@@ -87,6 +87,7 @@ struct ExperimentConfig {
   int batch = 32;
   double lr = 7e-4;
   std::string loss = "huber";
+  double val_fraction = 0.05;     // episodes held out of each round's training (validation line)
   EnvConfig env;                  // image size etc.; default: the paper's 300x168
 
   void validate() const;  // throws std::invalid_argument naming the bad key
@@ -94,5 +95,22 @@ struct ExperimentConfig {
   static ExperimentConfig from_json(const nlohmann::json& j);
   static ExperimentConfig load(const std::string& path);  // throws naming the file
 };
+
+// Running the grid. Layout of out_dir:
+//   cells/<algo>-<model>-<mode>/   the cell's BC/DAgger run dir (train/dagger.hpp; resumable)
+//   cells/<algo>-<model>-<mode>/result.json   the cell's final MT/ZSL scores (written last)
+//   oracle-<mode>.json             the oracle's MT/ZSL scores
+//   accuracy.md|csv|json, learning_curve.png   rewritten after every cell
+// A rerun skips every cell whose result.json matches the config, and resumes a cell whose
+// run was killed from its last finished round.
+struct TableRunOptions {
+  ExperimentConfig config;
+  std::string out_dir;
+  int threads = 0;        // 0: all cores
+  bool progress = true;   // progress lines on stderr
+  std::string command;    // for the Markdown header
+};
+
+TableResult run_table(const TableRunOptions& options);
 
 }  // namespace raygate::eval

@@ -2,11 +2,13 @@
 // paper's numbers, CSV, JSON, the learning-curve PNG) and the experiment presets.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -161,6 +163,68 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_EQ(c.env.width, 75);
   EXPECT_EQ(c.rounds, 2);
   EXPECT_EQ(ExperimentConfig::from_json(c.to_json()).to_json(), c.to_json());
+}
+
+}  // namespace
+}  // namespace raygate::eval
+
+namespace raygate::eval {
+namespace {
+
+// The whole grid at a tiny size through the command line: every file written, the table
+// printed, and a rerun that recomputes nothing.
+TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
+  fs::path dir = fs::temp_directory_path() / ("raygate_table_run_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const nlohmann::json preset = {{"name", "tiny"},       {"modes", {"easy"}},      {"rounds", 2},
+                                 {"episodes_per_round", 6}, {"epochs", 1},       {"eval_episodes", 5},
+                                 {"curve_eval_episodes", 3}, {"seed", 4},         {"batch", 8},
+                                 {"env", {{"width", 64}, {"height", 48}}}};
+  std::ofstream(dir / "tiny.json") << preset.dump();
+  const std::string cmd = std::string(RAYGATE_BINARY) + " table --config " + (dir / "tiny.json").string() +
+                          " --out " + (dir / "results").string() + " --threads 2";
+  auto run = [&](const std::string& tag) {
+    const std::string out = (dir / (tag + ".out")).string(), err = (dir / (tag + ".err")).string();
+    const int status = std::system((cmd + " >" + out + " 2>" + err).c_str());
+    auto slurp = [](const std::string& p) {
+      std::ifstream f(p);
+      return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    };
+    return std::make_tuple(WEXITSTATUS(status), slurp(out), slurp(err));
+  };
+  auto [code, out, err] = run("first");
+  ASSERT_EQ(code, 0) << err;
+  for (const char* f : {"accuracy.md", "accuracy.csv", "accuracy.json", "learning_curve.png", "oracle-easy.json"})
+    EXPECT_TRUE(fs::exists(dir / "results" / f)) << f;
+  for (const char* cell : {"bc-concat-easy", "bc-ga-easy", "dagger-concat-easy", "dagger-ga-easy"}) {
+    EXPECT_TRUE(fs::exists(dir / "results" / "cells" / cell / "result.json")) << cell;
+    EXPECT_TRUE(fs::exists(dir / "results" / "cells" / cell / "final.h5")) << cell;
+  }
+  EXPECT_NE(out.find("| model | easy MT | easy ZSL | paper easy |"), std::string::npos) << out;
+  EXPECT_NE(out.find("| DAgger GA | "), std::string::npos) << out;
+  EXPECT_NE(out.find("| Oracle (direct, upper bound) | "), std::string::npos) << out;
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(dir / "results" / "accuracy.json"));
+  ASSERT_EQ(j["cells"].size(), 4u);
+  for (const auto& c : j["cells"]) {
+    EXPECT_EQ(c["mt"]["episodes"].get<int>(), 5);
+    EXPECT_EQ(c["zsl"]["episodes"].get<int>(), 5);
+    EXPECT_EQ(c["curve"].size(), 2u);  // one MT point per round
+    EXPECT_LE(c["mt"]["ci_low"].get<double>(), c["mt"]["accuracy"].get<double>());
+    EXPECT_GE(c["mt"]["ci_high"].get<double>(), c["mt"]["accuracy"].get<double>());
+  }
+  const auto mtime = fs::last_write_time(dir / "results" / "cells" / "dagger-ga-easy" / "final.h5");
+
+  auto [code2, out2, err2] = run("second");
+  ASSERT_EQ(code2, 0) << err2;
+  size_t skipped = 0;
+  for (size_t p = 0; (p = err2.find("finished earlier", p)) != std::string::npos; ++p) ++skipped;
+  EXPECT_EQ(skipped, 4u) << err2;
+  EXPECT_EQ(err2.find("generating"), std::string::npos) << err2;
+  EXPECT_EQ(fs::last_write_time(dir / "results" / "cells" / "dagger-ga-easy" / "final.h5"), mtime);
+  // The same table, but for the wall-time line.
+  EXPECT_EQ(out2.substr(0, out2.find("Wall time")), out.substr(0, out.find("Wall time")));
+  fs::remove_all(dir);
 }
 
 }  // namespace

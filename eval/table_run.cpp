@@ -1,0 +1,207 @@
+// The grid runner of eval/table.hpp: one resumable BC/DAgger run per cell, MT and ZSL at the
+// end, the oracle's row, and the table files rewritten after every cell.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <tuple>
+
+#include "eval/accuracy.hpp"
+#include "eval/checkpoint_accuracy.hpp"
+#include "eval/table.hpp"
+#include "oracle/oracle.hpp"
+#include "train/dagger.hpp"
+
+namespace raygate::eval {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+void say(bool on, const std::string& text) {
+  if (on) std::fprintf(stderr, "table: %s\n", text.c_str());
+}
+
+Score score_of(const AccuracyReport& r) {
+  return {static_cast<int>(r.episodes), static_cast<int>(r.successes), r.accuracy, r.ci_low, r.ci_high};
+}
+
+void write_json(const fs::path& path, const json& j) {
+  fs::path tmp = path;
+  tmp += ".tmp-" + std::to_string(getpid());
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << j.dump(2) << "\n";
+    if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
+  }
+  fs::rename(tmp, path);
+}
+
+std::optional<json> read_json_if(const fs::path& path) {
+  if (!fs::exists(path)) return std::nullopt;
+  std::ifstream in(path);
+  json j = json::parse(in, nullptr, false);
+  if (j.is_discarded()) return std::nullopt;  // rewritten below
+  return j;
+}
+
+// What the final scores of a cell depend on beyond its run dir.
+json eval_key(const ExperimentConfig& c) {
+  return {{"eval_episodes", c.eval_episodes}, {"seed", c.seed}, {"env", c.env.to_json()}};
+}
+
+train::DaggerOptions dagger_options(const ExperimentConfig& c, const std::string& algo, const std::string& model,
+                                    const std::string& mode, const std::string& run_dir, int threads, bool progress) {
+  train::DaggerOptions o;
+  o.algo = train::parse_imitation_algo(algo);
+  o.model = train::parse_model_kind(model);
+  o.mode = parse_mode(mode);
+  o.rounds = c.rounds;
+  o.episodes_per_round = c.episodes_per_round;
+  o.epochs = c.epochs;
+  o.seed = c.seed;
+  o.oracle = c.oracle;
+  o.env = c.env;
+  o.batch = c.batch;
+  o.lr = c.lr;
+  o.loss = train::parse_loss_kind(c.loss);
+  o.val_fraction = c.val_fraction;
+  o.threads = threads;
+  o.out_dir = run_dir;
+  o.progress = progress;
+  return o;
+}
+
+}  // namespace
+
+TableResult run_table(const TableRunOptions& options) {
+  const ExperimentConfig& c = options.config;
+  c.validate();
+  const auto start = Clock::now();
+  fs::create_directories(fs::path(options.out_dir) / "cells");
+  write_json(fs::path(options.out_dir) / "experiment.json", c.to_json());
+
+  TableResult t;
+  t.name = c.name;
+  t.command = options.command;
+  t.eval_episodes = c.eval_episodes;
+  t.modes = c.modes;
+
+  // The oracle's row first: cheap, and an upper bound to read the cells against.
+  for (const std::string& mode : c.modes) {
+    const fs::path file = fs::path(options.out_dir) / ("oracle-" + mode + ".json");
+    auto cached = read_json_if(file);
+    OracleRow row;
+    if (cached && cached->value("key", json()) == eval_key(c) && cached->value("variant", "") == c.oracle) {
+      row.mode = mode;
+      row.variant = c.oracle;
+      row.mt = score_from_json(cached->at("mt"));
+      row.zsl = score_from_json(cached->at("zsl"));
+    } else {
+      Oracle oracle(c.env, parse_oracle_variant(c.oracle));
+      EvalOptions e;
+      e.config = c.env;
+      e.mode = parse_mode(mode);
+      e.episodes = static_cast<uint64_t>(c.eval_episodes);
+      e.seed = c.seed;
+      e.threads = options.threads;
+      e.split = Split::Train;
+      const AccuracyReport mt = evaluate_accuracy(e, oracle);
+      e.split = Split::Test;
+      const AccuracyReport zsl = evaluate_accuracy(e, oracle);
+      row = {mode, c.oracle, score_of(mt), score_of(zsl)};
+      write_json(file, {{"key", eval_key(c)}, {"mode", mode}, {"variant", c.oracle}, {"mt", to_json(row.mt)},
+                        {"zsl", to_json(row.zsl)}});
+    }
+    say(options.progress, "oracle (" + c.oracle + ") " + mode + ": MT " + std::to_string(row.mt.accuracy).substr(0, 5) +
+                              ", ZSL " + std::to_string(row.zsl.accuracy).substr(0, 5));
+    t.oracle.push_back(row);
+  }
+
+  // The cells, mode by mode, in the paper's row order.
+  std::vector<std::tuple<std::string, std::string, std::string>> grid;
+  for (const std::string& mode : c.modes)
+    for (const char* algo : {"bc", "dagger"})
+      for (const char* model : {"concat", "ga"})
+        if (std::count(c.algos.begin(), c.algos.end(), algo) && std::count(c.models.begin(), c.models.end(), model))
+          grid.emplace_back(algo, model, mode);
+
+  for (size_t k = 0; k < grid.size(); ++k) {
+    const auto& [algo, model, mode] = grid[k];
+    const std::string name = algo + "-" + model + "-" + mode;
+    const fs::path run_dir = fs::path(options.out_dir) / "cells" / name;
+    const fs::path result_file = run_dir / "result.json";
+    const std::string label = "cell " + std::to_string(k + 1) + "/" + std::to_string(grid.size()) + " " +
+                              row_name(algo, model) + " " + mode;
+    auto cached = read_json_if(result_file);
+    const train::DaggerOptions dagger =
+        dagger_options(c, algo, model, mode, run_dir.string(), options.threads, options.progress);
+    if (cached && cached->value("key", json()) == eval_key(c) && cached->value("options", json()) == dagger.to_json()) {
+      CellResult cell = cell_from_json(cached->at("cell"));
+      say(options.progress, label + ": finished earlier (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +
+                                ", ZSL " + std::to_string(cell.zsl.accuracy).substr(0, 5) + ")");
+      t.cells.push_back(cell);
+      continue;
+    }
+    say(options.progress, label + ": " + std::to_string(c.rounds) + " rounds of " +
+                              std::to_string(c.episodes_per_round) + " episodes, " + std::to_string(c.epochs) +
+                              " epochs each");
+    train::RoundEvaluator curve;
+    if (c.curve_eval_episodes > 0)
+      curve = [&](const std::string& checkpoint, int) {
+        CheckpointEval e;
+        e.env = c.env;
+        e.mode = parse_mode(mode);
+        e.split = Split::Train;
+        e.episodes = static_cast<uint64_t>(c.curve_eval_episodes);
+        e.seed = c.seed;
+        e.threads = options.threads;
+        return evaluate_checkpoint(checkpoint, e).to_json();
+      };
+    const train::DaggerResult run = train::run_dagger(dagger, curve);
+
+    const auto eval_start = Clock::now();
+    CheckpointEval e;
+    e.env = c.env;
+    e.mode = parse_mode(mode);
+    e.episodes = static_cast<uint64_t>(c.eval_episodes);
+    e.seed = c.seed;
+    e.threads = options.threads;
+    e.split = Split::Train;
+    const AccuracyReport mt = evaluate_checkpoint(run.final_checkpoint, e);
+    e.split = Split::Test;
+    const AccuracyReport zsl = evaluate_checkpoint(run.final_checkpoint, e);
+
+    CellResult cell;
+    cell.algo = algo;
+    cell.model = model;
+    cell.mode = mode;
+    cell.mt = score_of(mt);
+    cell.zsl = score_of(zsl);
+    for (const train::RoundRecord& r : run.rounds) {
+      if (r.eval.is_object() && r.eval.contains("accuracy")) cell.curve.push_back(r.eval["accuracy"].get<double>());
+      cell.wall_seconds += r.seconds;
+    }
+    cell.wall_seconds += since(eval_start);
+    cell.run_dir = fs::relative(run_dir, options.out_dir).string();
+    write_json(result_file, {{"key", eval_key(c)}, {"options", dagger.to_json()}, {"cell", to_json(cell)}});
+    say(options.progress, label + ": MT " + std::to_string(cell.mt.accuracy).substr(0, 5) + ", ZSL " +
+                              std::to_string(cell.zsl.accuracy).substr(0, 5) + " (" +
+                              std::to_string(static_cast<int>(cell.wall_seconds)) + " s)");
+    t.cells.push_back(cell);
+    t.wall_seconds = since(start);
+    write_table(options.out_dir, t);  // a partial table is already useful
+  }
+  t.wall_seconds = since(start);
+  write_table(options.out_dir, t);
+  return t;
+}
+
+}  // namespace raygate::eval
