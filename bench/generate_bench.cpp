@@ -1,5 +1,8 @@
 #include "bench/generate_bench.hpp"
 
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -53,6 +56,16 @@ class TemporaryFolder {
   std::string path_;
 };
 
+double process_cpu_seconds() {
+  rusage u;
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+struct Rate {
+  double frames_per_second = 0, cpu_us_per_frame = 0;
+};
+
 }  // namespace
 
 GenerateBenchResult run_generate_bench(const GenerateBenchOptions& o) {
@@ -86,20 +99,26 @@ GenerateBenchResult run_generate_bench(const GenerateBenchOptions& o) {
     ro.record_frames = ro.compress_frames = compress;
     const EnvConfig config = g.config;
     DiscardSink sink;
+    const double cpu = process_cpu_seconds();
     const auto start = std::chrono::steady_clock::now();
     run_rollouts(config, g.episodes,
                  [&](size_t i) { return make_episode(config, g.mode, g.split, episode_seed(SeedStream::Train, 0, i)); },
                  policies, ro, &sink);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    return s > 0 ? sink.frames / s : 0;
+    return Rate{s > 0 ? sink.frames / s : 0, 1e6 * (process_cpu_seconds() - cpu) / std::max<uint64_t>(1, sink.frames)};
   };
-  r.render_frames_per_second = rollouts_only(false);
-  r.compress_frames_per_second = rollouts_only(true);
+  const Rate render = rollouts_only(false), compress = rollouts_only(true);
+  r.render_frames_per_second = render.frames_per_second;
+  r.render_cpu_us_per_frame = render.cpu_us_per_frame;
+  r.compress_frames_per_second = compress.frames_per_second;
+  r.compress_cpu_us_per_frame = compress.cpu_us_per_frame;
 
   // End to end into a real shard.
   TemporaryFolder folder;
   g.out_dir = folder.path();
+  const double cpu = process_cpu_seconds();
   const GenerateSummary s = generate_shard(g);
+  r.cpu_us_per_frame = 1e6 * (process_cpu_seconds() - cpu) / std::max<uint64_t>(1, s.states);
   r.episodes = s.episodes;
   r.frames = s.states;
   r.seconds = s.seconds;
@@ -126,6 +145,9 @@ nlohmann::json GenerateBenchResult::to_json() const {
           {"seconds_commit", seconds_commit},
           {"render_frames_per_second", render_frames_per_second},
           {"compress_frames_per_second", compress_frames_per_second},
+          {"cpu_us_per_frame", cpu_us_per_frame},
+          {"render_cpu_us_per_frame", render_cpu_us_per_frame},
+          {"compress_cpu_us_per_frame", compress_cpu_us_per_frame},
           {"bytes_on_disk", bytes_on_disk},
           {"raw_bytes", raw_bytes},
           {"disk_share", disk_share}};
@@ -140,12 +162,15 @@ std::string GenerateBenchResult::to_text() const {
                 "on disk: %.1f MB of %.1f MB raw frames = %.1f%% (target <= 30%%)\n"
                 "where the time goes: rollouts (render, oracle, compress) %.2f s (%.0f%%), shard writer "
                 "add_episode %.2f s (%.0f%%), commit %.2f s (%.0f%%)\n"
-                "without writing: render + oracle %.0f frames/s; + compress %.0f frames/s\n",
+                "without writing: render + oracle %.0f frames/s; + compress %.0f frames/s\n"
+                "CPU time per frame (all threads): end to end %.1f us, render + oracle %.1f us, + compress %.1f us "
+                "(%d cores at 100%% would give %.0f frames/s end to end)\n",
                 static_cast<unsigned long long>(episodes), mode.c_str(), oracle.c_str(),
                 static_cast<unsigned long long>(frames), width, height, threads, frames_per_second, seconds,
                 bytes_on_disk / 1e6, raw_bytes / 1e6, 100 * disk_share, rest, 100 * rest / seconds,
                 seconds_writing, 100 * seconds_writing / seconds, seconds_commit, 100 * seconds_commit / seconds,
-                render_frames_per_second, compress_frames_per_second);
+                render_frames_per_second, compress_frames_per_second, cpu_us_per_frame, render_cpu_us_per_frame,
+                compress_cpu_us_per_frame, threads, cpu_us_per_frame > 0 ? threads * 1e6 / cpu_us_per_frame : 0.0);
   return b;
 }
 

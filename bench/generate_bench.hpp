@@ -30,6 +30,11 @@ struct GenerateBenchResult {
   double seconds_writing = 0, seconds_commit = 0;  // of `seconds`: in the shard writer
   double render_frames_per_second = 0;    // the rollouts alone (render + oracle), nothing written
   double compress_frames_per_second = 0;  // rollouts + compression, nothing written
+  // Process CPU time (all threads, user + system) per recorded frame: holds on a busy
+  // machine, where wall-clock rates only show the share of the cores this process got.
+  double cpu_us_per_frame = 0;            // end to end
+  double render_cpu_us_per_frame = 0;     // render + oracle
+  double compress_cpu_us_per_frame = 0;   // render + oracle + compress
   uint64_t bytes_on_disk = 0, raw_bytes = 0;
   double disk_share = 0;  // bytes_on_disk / raw_bytes (raw = frames * height * width * 3)
 
