@@ -89,7 +89,7 @@ S sigmoid_ref(const S& x) {
 }
 
 // Conv2d, channels-last, PyTorch weight layout [Co, C, k, k], no padding.
-void check_conv(int batch, int C, int H, int W, int Co, int k, int s, bool relu, int threads_used) {
+void check_conv(int batch, int C, int H, int W, int Co, int k, int s, bool relu, int threads_used, int blocking = 0) {
   const Conv2dShape shape{C, Co, k, s, H, W};
   Random rng(7);
   Arrays inputs{random_vector(batch * shape.in_size(), rng), random_vector(shape.weight_size(), rng, -0.5, 0.5),
@@ -115,6 +115,7 @@ void check_conv(int batch, int C, int H, int W, int Co, int k, int s, bool relu,
   LayerRun run = [=](const Arrays& in, const std::vector<double>& dout, Arrays& grads) {
     set_threads(threads_used);
     Conv2d<double> conv("conv", shape, relu);
+    if (blocking) conv.set_blocking(blocking > 0, std::abs(blocking));  // > 0: by kernel row
     conv.weight.value = in[1];
     conv.bias.value = in[2];
     conv.weight.grad = grads[1];
@@ -133,6 +134,9 @@ TEST(NnLayers, Conv2dStridedWithReLU) { check_conv(3, 3, 9, 11, 4, 3, 2, true, 2
 TEST(NnLayers, Conv2dPaperKernelNoReLU) { check_conv(2, 2, 12, 12, 3, 8, 4, false, 2); }
 TEST(NnLayers, Conv2dOneThread) { check_conv(2, 3, 8, 7, 5, 4, 2, true, 1); }
 TEST(NnLayers, Conv2dBatchSmallerThanThreadsSplitsPositions) { check_conv(1, 4, 10, 10, 3, 4, 2, true, 2); }
+TEST(NnLayers, Conv2dByKernelRowInSmallTiles) { check_conv(3, 3, 11, 9, 4, 3, 2, true, 2, 4); }
+TEST(NnLayers, Conv2dWholePatchesInSmallTiles) { check_conv(2, 2, 12, 12, 3, 4, 2, true, 2, -3); }
+TEST(NnLayers, Conv2dSplitPositionsByKernelRow) { check_conv(1, 4, 10, 10, 3, 4, 2, false, 2, 2); }
 
 TEST(NnLayers, Conv2dWithoutInputGradientStillAccumulatesWeights) {
   const Conv2dShape shape{2, 3, 3, 1, 5, 6};
@@ -421,6 +425,12 @@ TEST(NnLayers, GRUNamesFollowPyTorch) {
 }
 
 // The float instantiation (what trains) agrees with the double one on the same numbers.
+TEST(NnLayers, Conv2dChoosesItsBlocking) {
+  EXPECT_FALSE(Conv2d<float>("conv1", {3, 128, 8, 4, 168, 300}, true).by_kernel_row());
+  EXPECT_TRUE(Conv2d<float>("conv2", {128, 64, 4, 2, 41, 74}, true).by_kernel_row());
+  EXPECT_TRUE(Conv2d<float>("conv3", {64, 64, 4, 2, 19, 36}, true).by_kernel_row());
+}
+
 TEST(NnLayers, FloatConvMatchesDouble) {
   set_threads(2);
   const Conv2dShape shape{3, 8, 8, 4, 20, 24};

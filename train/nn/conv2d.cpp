@@ -27,6 +27,15 @@ Conv2d<T>::Conv2d(const std::string& name, const Conv2dShape& shape, bool relu)
       relu_(relu),
       packed_(static_cast<size_t>(shape.patch()) * shape.out_channels) {
   shape.validate(name);
+  // Wide kernel rows (k*C >= 256, conv2 and conv3) are gathered one kernel row at a time: the
+  // GEMMs keep a deep inner dimension and each packs only that row's slice of the weight.
+  // Narrow ones (conv1: 8*3) gather whole patches. Either way a tile of positions whose
+  // patches take about 1 MB, in whole GEMM row blocks, so the buffers stay in cache.
+  const bool by_row = shape.kernel * shape.in_channels >= 256;
+  const int width = by_row ? shape.kernel * shape.in_channels : shape.patch();
+  constexpr size_t kTileBytes = 1 << 20;
+  const int rows = static_cast<int>(kTileBytes / (sizeof(T) * width));
+  set_blocking(by_row, std::max(48, rows / 48 * 48));
 }
 
 template <class T>
@@ -40,42 +49,60 @@ void Conv2d<T>::pack_weight() {
 }
 
 template <class T>
-void Conv2d<T>::im2col(const T* in, T* col, int p0, int p1) const {
+void Conv2d<T>::gather(const T* in, T* col, const Block& b) const {
   const int Wo = shape_.out_width(), W = shape_.in_width, C = shape_.in_channels;
-  const int k = shape_.kernel, s = shape_.stride, K = shape_.patch(), run = k * C;
-  for (int p = p0; p < p1; ++p) {
+  const int s = shape_.stride, run = shape_.kernel * C, width = (b.kh1 - b.kh0) * run;
+  for (int p = b.p0; p < b.p1; ++p) {
     const int oh = p / Wo, ow = p % Wo;
-    T* dst = col + static_cast<size_t>(p) * K;
-    for (int kh = 0; kh < k; ++kh) {
+    T* dst = col + static_cast<size_t>(p - b.p0) * width;
+    for (int kh = b.kh0; kh < b.kh1; ++kh) {
       const T* src = in + (static_cast<size_t>(oh * s + kh) * W + ow * s) * C;
-      std::copy(src, src + run, dst + kh * run);
+      std::copy(src, src + run, dst + (kh - b.kh0) * run);
     }
   }
 }
 
 template <class T>
-void Conv2d<T>::col2im_add(const T* col, T* in) const {
-  const int Ho = shape_.out_height(), Wo = shape_.out_width(), W = shape_.in_width, C = shape_.in_channels;
-  const int k = shape_.kernel, s = shape_.stride, K = shape_.patch(), run = k * C;
-  for (int oh = 0; oh < Ho; ++oh)
-    for (int ow = 0; ow < Wo; ++ow) {
-      const T* src = col + static_cast<size_t>(oh * Wo + ow) * K;
-      for (int kh = 0; kh < k; ++kh) {
-        T* dst = in + (static_cast<size_t>(oh * s + kh) * W + ow * s) * C;
-        const T* row = src + kh * run;
-        for (int i = 0; i < run; ++i) dst[i] += row[i];
-      }
+void Conv2d<T>::scatter_add(const T* col, T* in, const Block& b) const {
+  const int Wo = shape_.out_width(), W = shape_.in_width, C = shape_.in_channels;
+  const int s = shape_.stride, run = shape_.kernel * C, width = (b.kh1 - b.kh0) * run;
+  for (int p = b.p0; p < b.p1; ++p) {
+    const int oh = p / Wo, ow = p % Wo;
+    const T* src = col + static_cast<size_t>(p - b.p0) * width;
+    for (int kh = b.kh0; kh < b.kh1; ++kh) {
+      T* dst = in + (static_cast<size_t>(oh * s + kh) * W + ow * s) * C;
+      const T* row = src + (kh - b.kh0) * run;
+      for (int i = 0; i < run; ++i) dst[i] += row[i];
     }
+  }
+}
+
+template <class T>
+void Conv2d<T>::set_blocking(bool by_kernel_row, int tile) {
+  if (tile < 1) throw std::runtime_error("conv tile must be at least one position");
+  by_kernel_row_ = by_kernel_row;
+  tile_ = std::min(tile, shape_.positions());
+}
+
+template <class T>
+std::vector<typename Conv2d<T>::Block> Conv2d<T>::blocks(int p0, int p1) const {
+  std::vector<Block> out;
+  const int k = shape_.kernel, step = by_kernel_row_ ? 1 : k;
+  for (int q0 = p0; q0 < p1; q0 += tile_)
+    for (int kh = 0; kh < k; kh += step) out.push_back({q0, std::min(p1, q0 + tile_), kh, kh + step});
+  return out;
 }
 
 template <class T>
 std::vector<typename Conv2d<T>::Scratch>& Conv2d<T>::scratch(int workers, bool backward) {
   if (static_cast<int>(scratch_.size()) < workers) scratch_.resize(workers);
-  const size_t col = static_cast<size_t>(shape_.positions()) * shape_.patch();
+  const int width = by_kernel_row_ ? shape_.kernel * shape_.in_channels : shape_.patch();
+  const size_t col = static_cast<size_t>(tile_) * width;
   for (int t = 0; t < workers; ++t) {
     Scratch& s = scratch_[t];
     s.col.resize(col);
     if (backward) {
+      s.dcol.resize(col);
       s.grad.resize(shape_.out_size());
       s.dweight.assign(packed_.size(), T(0));
       s.dbias.assign(shape_.out_channels, T(0));
@@ -84,19 +111,19 @@ std::vector<typename Conv2d<T>::Scratch>& Conv2d<T>::scratch(int workers, bool b
   return scratch_;
 }
 
+// Positions p0..p1 of one sample: out = bias, then out += gathered patches x Wp, block by block.
 template <class T>
 void Conv2d<T>::forward_rows(const T* in, T* out, Scratch& s, int p0, int p1) const {
-  const int K = shape_.patch(), Co = shape_.out_channels, rows = p1 - p0;
-  if (rows <= 0) return;
-  im2col(in, s.col.data(), p0, p1);
-  T* y = out + static_cast<size_t>(p0) * Co;
-  gemm(false, false, rows, Co, K, s.col.data() + static_cast<size_t>(p0) * K, K, packed_.data(), Co, y, Co, false);
+  const int Co = shape_.out_channels, run = shape_.kernel * shape_.in_channels;
   const T* b = bias.value.data();
-  for (int p = 0; p < rows; ++p) {
-    T* row = y + static_cast<size_t>(p) * Co;
-    for (int co = 0; co < Co; ++co) row[co] += b[co];
-    if (relu_) ReLU::forward(row, row, Co);
+  for (int p = p0; p < p1; ++p) std::copy(b, b + Co, out + static_cast<size_t>(p) * Co);
+  for (const Block& blk : blocks(p0, p1)) {
+    const int width = (blk.kh1 - blk.kh0) * run;
+    gather(in, s.col.data(), blk);
+    gemm(false, false, blk.p1 - blk.p0, Co, width, s.col.data(), width, packed_.data() + static_cast<size_t>(blk.kh0) * run * Co, Co,
+         out + static_cast<size_t>(blk.p0) * Co, Co, true);
   }
+  if (relu_) ReLU::forward(out + static_cast<size_t>(p0) * Co, out + static_cast<size_t>(p0) * Co, static_cast<size_t>(p1 - p0) * Co);
 }
 
 template <class T>
@@ -127,19 +154,23 @@ void Conv2d<T>::forward(const T* in, T* out, int batch) {
 
 template <class T>
 void Conv2d<T>::backward_sample(const T* in, const T* out, const T* dout, T* din, Scratch& s) const {
-  const int P = shape_.positions(), K = shape_.patch(), Co = shape_.out_channels;
+  const int P = shape_.positions(), Co = shape_.out_channels, run = shape_.kernel * shape_.in_channels;
   const size_t n = shape_.out_size();
   T* g = s.grad.data();  // dL/d(pre-activation) [P, Co]
   if (relu_) ReLU::mask(out, dout, g, n);
   else std::copy(dout, dout + n, g);
   for (int p = 0; p < P; ++p)
     for (int co = 0; co < Co; ++co) s.dbias[co] += g[static_cast<size_t>(p) * Co + co];
-  im2col(in, s.col.data(), 0, P);
-  gemm(true, false, K, Co, P, s.col.data(), K, g, Co, s.dweight.data(), Co, true);  // dWp += col^T g
-  if (din) {
-    s.dcol.resize(static_cast<size_t>(P) * K);
-    gemm(false, true, P, K, Co, g, Co, packed_.data(), Co, s.dcol.data(), K, false);  // dcol = g Wp^T
-    col2im_add(s.dcol.data(), din);
+  for (const Block& blk : blocks(0, P)) {
+    const int rows = blk.p1 - blk.p0, width = (blk.kh1 - blk.kh0) * run;
+    const T* gq = g + static_cast<size_t>(blk.p0) * Co;
+    const size_t w0 = static_cast<size_t>(blk.kh0) * run * Co;  // first row of this block in Wp [K, Co]
+    gather(in, s.col.data(), blk);
+    gemm(true, false, width, Co, rows, s.col.data(), width, gq, Co, s.dweight.data() + w0, Co, true);  // dWp += col^T g
+    if (din) {
+      gemm(false, true, rows, width, Co, gq, Co, packed_.data() + w0, Co, s.dcol.data(), width, false);  // dcol = g Wp^T
+      scatter_add(s.dcol.data(), din, blk);
+    }
   }
 }
 

@@ -1,7 +1,9 @@
 #pragma once
-// Conv2d on channels-last (HWC) maps, no padding, as im2col + one GEMM per sample:
+// Conv2d on channels-last (HWC) maps, no padding, as im2col + GEMM:
 //   in [B, H, W, C] -> col [P = Ho*Wo, K = k*k*C] (K in kh, kw, c order)
 //   out [B, Ho, Wo, Co] = col x Wp [K, Co] + bias, ReLU fused when asked.
+// col is never built whole: it is gathered in cache-sized blocks (a tile of positions, and for
+// wide kernel rows one kernel row at a time) and each block's GEMM accumulates into out.
 // The weight is kept in PyTorch's layout [Co, C, k, k] (state_dict "convN.weight") and packed
 // into Wp before each forward. Samples are split across threads in fixed contiguous blocks;
 // each thread's GEMMs run single-threaded on its own (cache-resident) im2col buffer, and the
@@ -33,6 +35,11 @@ class Conv2d {
   Conv2d(const std::string& name, const Conv2dShape& shape, bool relu);
 
   const Conv2dShape& shape() const { return shape_; }
+  // How col is gathered: by kernel row or whole patches, `tile` output positions per block
+  // (the default is chosen from the shape; tests force the other paths).
+  void set_blocking(bool by_kernel_row, int tile);
+  int tile() const { return tile_; }
+  bool by_kernel_row() const { return by_kernel_row_; }
   bool relu() const { return relu_; }
   Parameter<T> weight;  // [Co, C, k, k]
   Parameter<T> bias;    // [Co]
@@ -49,14 +56,21 @@ class Conv2d {
     std::vector<T> col, dcol, grad, dweight, dbias;
   };
   void pack_weight();
-  void im2col(const T* in, T* col, int p0, int p1) const;  // rows p0..p1 of col
-  void col2im_add(const T* col, T* in) const;
+  // A block of the im2col matrix: positions p0..p1, kernel rows kh0..kh1 (all kw, c).
+  struct Block {
+    int p0, p1, kh0, kh1;
+  };
+  std::vector<Block> blocks(int p0, int p1) const;
+  void gather(const T* in, T* col, const Block& b) const;        // in -> col [p1-p0, (kh1-kh0)*k*C]
+  void scatter_add(const T* col, T* in, const Block& b) const;   // in += col, the reverse
   void forward_rows(const T* in, T* out, Scratch& s, int p0, int p1) const;  // positions p0..p1
   void backward_sample(const T* in, const T* out, const T* dout, T* din, Scratch& s) const;
   std::vector<Scratch>& scratch(int workers, bool backward);
 
   Conv2dShape shape_;
   bool relu_;
+  int tile_ = 1;               // output positions per im2col block
+  bool by_kernel_row_ = false;  // blocks of one kernel row (wide rows) or of whole patches
   std::vector<T> packed_;  // Wp [K, Co]
   std::vector<Scratch> scratch_;
 };
