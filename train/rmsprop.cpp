@@ -54,33 +54,36 @@ void RMSProp<T>::step() {
   using Map = Eigen::Map<Array>;
   const T alpha = T(options_.alpha), rest = T(1 - options_.alpha), eps = T(options_.eps), lr = T(options_.lr);
   const T wd = T(options_.weight_decay), mom = T(options_.momentum);
-  constexpr long chunk = 1 << 14;  // elementwise, so any split gives the same numbers
-  for (size_t i = 0; i < parameters_.size(); ++i) {
-    nn::Parameter<T>& p = *parameters_[i];
-    const long n = static_cast<long>(p.size());
+  // Every parameter cut into chunks, all chunks shared out in one parallel loop (one fork and
+  // join per step). Elementwise, so any split gives the same numbers.
+  constexpr long chunk = 1 << 14;
+  std::vector<std::pair<size_t, long>> work;  // (parameter, first element)
+  for (size_t i = 0; i < parameters_.size(); ++i)
+    for (long start = 0; start < static_cast<long>(parameters_[i]->size()); start += chunk) work.emplace_back(i, start);
 #pragma omp parallel for schedule(static)
-    for (long start = 0; start < n; start += chunk) {
-      const long len = std::min(chunk, n - start);
-      Map param(p.value.data() + start, len);
-      Array g = Map(p.grad.data() + start, len);
-      if (wd != T(0)) g += wd * param;
-      Map sq(square_avg_[i].data() + start, len);
-      sq = sq * alpha + rest * g * g;
-      Array avg;
-      if (options_.centered) {
-        Map ga(grad_avg_[i].data() + start, len);
-        ga = ga * alpha + rest * g;
-        avg = (sq - ga * ga).sqrt() + eps;
-      } else {
-        avg = sq.sqrt() + eps;
-      }
-      if (mom > T(0)) {
-        Map buf(momentum_buffer_[i].data() + start, len);
-        buf = buf * mom + g / avg;
-        param -= lr * buf;
-      } else {
-        param -= lr * (g / avg);
-      }
+  for (long w = 0; w < static_cast<long>(work.size()); ++w) {
+    const auto [i, start] = work[w];
+    nn::Parameter<T>& p = *parameters_[i];
+    const long len = std::min(chunk, static_cast<long>(p.size()) - start);
+    Map param(p.value.data() + start, len);
+    Array g = Map(p.grad.data() + start, len);
+    if (wd != T(0)) g += wd * param;
+    Map sq(square_avg_[i].data() + start, len);
+    sq = sq * alpha + rest * g * g;
+    Array avg;
+    if (options_.centered) {
+      Map ga(grad_avg_[i].data() + start, len);
+      ga = ga * alpha + rest * g;
+      avg = (sq - ga * ga).sqrt() + eps;
+    } else {
+      avg = sq.sqrt() + eps;
+    }
+    if (mom > T(0)) {
+      Map buf(momentum_buffer_[i].data() + start, len);
+      buf = buf * mom + g / avg;
+      param -= lr * buf;
+    } else {
+      param -= lr * (g / avg);
     }
   }
   ++steps_;
