@@ -1,6 +1,7 @@
 #include "train/nn/conv2d.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <stdexcept>
 
 #include <omp.h>
@@ -48,6 +49,21 @@ void Conv2d<T>::pack_weight() {
           packed_[(static_cast<size_t>((kh * k + kw) * C + c)) * Co + co] = weight.value[((static_cast<size_t>(co) * C + c) * k + kh) * k + kw];
 }
 
+namespace {
+// One kernel row of a patch: conv1's 8 pixels x 3 channels get a fixed-size copy (two vector
+// moves); wide rows go to memmove.
+template <class T>
+inline void copy_run(const T* src, T* dst, int run) {
+  if (run == 24) {
+    T tmp[24];
+    std::memcpy(tmp, src, sizeof tmp);
+    std::memcpy(dst, tmp, sizeof tmp);
+  } else {
+    std::memcpy(dst, src, sizeof(T) * run);
+  }
+}
+}  // namespace
+
 template <class T>
 void Conv2d<T>::gather(const T* in, T* col, const Block& b) const {
   const int Wo = shape_.out_width(), W = shape_.in_width, C = shape_.in_channels;
@@ -57,7 +73,7 @@ void Conv2d<T>::gather(const T* in, T* col, const Block& b) const {
     T* dst = col + static_cast<size_t>(p - b.p0) * width;
     for (int kh = b.kh0; kh < b.kh1; ++kh) {
       const T* src = in + (static_cast<size_t>(oh * s + kh) * W + ow * s) * C;
-      std::copy(src, src + run, dst + (kh - b.kh0) * run);
+      copy_run(src, dst + (kh - b.kh0) * run, run);
     }
   }
 }
@@ -164,11 +180,12 @@ void Conv2d<T>::backward_sample(const T* in, const T* out, const T* dout, T* din
   for (const Block& blk : blocks(0, P)) {
     const int rows = blk.p1 - blk.p0, width = (blk.kh1 - blk.kh0) * run;
     const T* gq = g + static_cast<size_t>(blk.p0) * Co;
-    const size_t w0 = static_cast<size_t>(blk.kh0) * run * Co;  // first row of this block in Wp [K, Co]
+    const size_t k0 = static_cast<size_t>(blk.kh0) * run;  // first patch column of this block
     gather(in, s.col.data(), blk);
-    gemm(true, false, width, Co, rows, s.col.data(), width, gq, Co, s.dweight.data() + w0, Co, true);  // dWp += col^T g
+    // dWp^T [Co, K] += g^T col (this orientation runs faster than col^T g for these shapes).
+    gemm(true, false, Co, width, rows, gq, Co, s.col.data(), width, s.dweight.data() + k0, shape_.patch(), true);
     if (din) {
-      gemm(false, true, rows, width, Co, gq, Co, packed_.data() + w0, Co, s.dcol.data(), width, false);  // dcol = g Wp^T
+      gemm(false, true, rows, width, Co, gq, Co, packed_.data() + k0 * Co, Co, s.dcol.data(), width, false);  // dcol = g Wp^T
       scatter_add(s.dcol.data(), din, blk);
     }
   }
@@ -189,7 +206,7 @@ void Conv2d<T>::backward(const T* in, const T* out, const T* dout, T* din, int b
       for (int b = b0; b < b1; ++b) backward_sample(in + b * is, out + b * os, dout + b * os, din ? din + b * is : nullptr, sc[t]);
     }
   }
-  // Reduce in thread order, unpacking [K, Co] into PyTorch's [Co, C, k, k].
+  // Reduce in thread order, unpacking dWp^T [Co, (kh, kw, c)] into PyTorch's [Co, C, k, k].
   const int C = shape_.in_channels, Co = shape_.out_channels, k = shape_.kernel;
   for (int t = 0; t < workers; ++t) {
     const Scratch& s = sc[t];
@@ -198,7 +215,8 @@ void Conv2d<T>::backward(const T* in, const T* out, const T* dout, T* din, int b
       for (int c = 0; c < C; ++c)
         for (int kh = 0; kh < k; ++kh)
           for (int kw = 0; kw < k; ++kw)
-            weight.grad[((static_cast<size_t>(co) * C + c) * k + kh) * k + kw] += s.dweight[(static_cast<size_t>((kh * k + kw) * C + c)) * Co + co];
+            weight.grad[((static_cast<size_t>(co) * C + c) * k + kh) * k + kw] +=
+                s.dweight[static_cast<size_t>(co) * shape_.patch() + (kh * k + kw) * C + c];
     }
   }
 }

@@ -12,6 +12,9 @@ using View = Eigen::Map<const Matrix<T>, 0, Eigen::OuterStride<>>;
 template <class T>
 using MutableView = Eigen::Map<Matrix<T>, 0, Eigen::OuterStride<>>;
 
+// No Eigen product starts its own threads (callers split the work), from the first call on.
+[[maybe_unused]] const bool eigen_single_threaded = (Eigen::setNbThreads(1), true);
+
 // Below Eigen's EIGEN_GEMM_TO_COEFFBASED_THRESHOLD (20) Eigen goes coefficient-wise: do it here.
 constexpr int kTiny = 20;
 }  // namespace

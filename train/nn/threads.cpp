@@ -18,9 +18,4 @@ void set_threads(int threads) {
 
 int threads() { return omp_get_max_threads(); }
 
-namespace {
-// Also before any set_threads call: no Eigen product ever starts its own threads.
-const bool eigen_single_threaded = (Eigen::setNbThreads(1), true);
-}  // namespace
-
 }  // namespace raygate::train::nn
