@@ -46,6 +46,9 @@ class RMSProp {
   // The buffer of one kind for parameter i (same size and order as that parameter's value);
   // throws for a kind not in use.
   std::vector<T>& state(const std::string& kind, size_t i);
+  const std::vector<T>& state(const std::string& kind, size_t i) const {
+    return const_cast<RMSProp*>(this)->state(kind, i);
+  }
   const std::vector<nn::Parameter<T>*>& parameters() const { return parameters_; }
 
  private:
