@@ -216,7 +216,7 @@ class Parse {
   const uint32_t* begin() const { return items_.data(); }
   const uint32_t* end() const { return next_; }
 
-  void run(const uint8_t* p, size_t n, size_t d1, size_t d2) {
+  void run(const uint8_t* p, size_t n, size_t d1, size_t d2, bool simd) {
     if (items_.size() < n + 1) items_.resize(n + 1);  // at most one item per byte
     next_ = items_.data();
     std::fill(std::begin(litlen_freq), std::end(litlen_freq), 0);
@@ -233,7 +233,7 @@ class Parse {
     [[maybe_unused]] const size_t simd_from = std::max(d1, d2);
     while (i < n) {
 #if defined(__AVX2__)
-      if (i >= simd_from && i + 64 <= n) {
+      if (simd && i >= simd_from && i + 64 <= n) {
         i = scan_window(i);
         continue;
       }
@@ -340,13 +340,15 @@ struct Tree {
 
 size_t raster_deflate_bound(size_t n) { return n + 8; }
 
-size_t raster_deflate(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes, uint8_t* out,
-                      size_t capacity) {
+namespace {
+
+size_t encode(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes, uint8_t* out, size_t capacity,
+              bool simd) {
   if (n < 16 || pixel_bytes == 0 || pixel_bytes > kWindow || capacity < n) return 0;
   const size_t d1 = pixel_bytes;
   const size_t d2 = row_bytes > d1 && row_bytes <= kWindow ? row_bytes : 0;
   thread_local Parse parse;
-  parse.run(in, n, d1, d2);
+  parse.run(in, n, d1, d2, simd);
 
   Tree lit{}, dist{}, cl{};
   huffman_lengths(parse.litlen_freq, kLitLenSymbols, kMaxCodeBits, lit.lengths);
@@ -478,6 +480,18 @@ size_t raster_deflate(const uint8_t* in, size_t n, size_t pixel_bytes, size_t ro
   out[pos++] = uint8_t(adler >> 8);
   out[pos++] = uint8_t(adler);
   return pos;
+}
+
+}  // namespace
+
+size_t raster_deflate(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes, uint8_t* out,
+                      size_t capacity) {
+  return encode(in, n, pixel_bytes, row_bytes, out, capacity, true);
+}
+
+size_t raster_deflate_portable(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes, uint8_t* out,
+                               size_t capacity) {
+  return encode(in, n, pixel_bytes, row_bytes, out, capacity, false);
 }
 
 }  // namespace raygate::dataset

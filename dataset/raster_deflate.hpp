@@ -20,5 +20,8 @@ size_t raster_deflate_bound(size_t n);
 // thread count. Thread-safe (scratch space is per thread).
 size_t raster_deflate(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes,
                       uint8_t* out, size_t capacity);
+// The same without the SIMD match finder, for tests: the bytes must be identical.
+size_t raster_deflate_portable(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes,
+                               uint8_t* out, size_t capacity);
 
 }  // namespace raygate::dataset
