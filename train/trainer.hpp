@@ -20,7 +20,7 @@ struct TrainOptions {
   ModelKind model = ModelKind::gated_attention;
   int epochs = 10;           // total epochs (a resumed run counts those already done)
   int batch = 32;            // a batch larger than the training set takes all of it
-  double lr = 7e-4;          // RMSProp learning rate
+  double lr = 1e-4;          // RMSProp learning rate (docs/training.md: why not larger)
   double alpha = 0.99;       // RMSProp smoothing
   double eps = 1e-8;         // RMSProp epsilon, outside the square root (PyTorch)
   double momentum = 0;
