@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 
+#include "dataset/merge.hpp"
 #include "dataset/verify.hpp"
 #include "tests/dataset_fixture.hpp"
 
@@ -196,6 +197,36 @@ TEST(Shard, BadRecordsAreRefusedWithTheirEpisodeNamed) {
   EXPECT_THROW(ShardWriter(dir / "missing/x.h5", c.meta), DatasetError);
   ShardWriter empty(dir / "e.h5", c.meta);
   EXPECT_THROW(empty.commit(), DatasetError);
+}
+
+TEST(Shard, MergeConcatenatesEpisodesAndFrames) {
+  ScratchDir dir;
+  const auto a = make_content(3, 11), b = make_content(2, 12);
+  write_shard(dir / "a.h5", a);
+  write_shard(dir / "b.h5", b);
+  merge_shards({dir / "a.h5", dir / "b.h5"}, dir / "ab.h5", "test", 2);
+  const ShardReader m(dir / "ab.h5"), ra(dir / "a.h5"), rb(dir / "b.h5");
+  ASSERT_EQ(m.episodes().size(), 5u);
+  ASSERT_EQ(m.num_steps(), ra.num_steps() + rb.num_steps());
+  std::vector<uint8_t> x(m.frame_bytes()), y(m.frame_bytes());
+  for (size_t i = 0; i < m.num_steps(); ++i) {
+    const bool in_a = i < ra.num_steps();
+    const ShardReader& src = in_a ? ra : rb;
+    const size_t j = in_a ? i : i - ra.num_steps();
+    EXPECT_EQ(m.steps()[i].action, src.steps()[j].action);
+    EXPECT_EQ(m.steps()[i].episode, src.steps()[j].episode + (in_a ? 0 : 3));
+    m.read_frame(i, x.data());
+    src.read_frame(j, y.data());
+    ASSERT_EQ(x, y) << i;
+  }
+  expect_same_episode(m.episodes()[3], rb.episodes()[0]);
+  EXPECT_EQ(m.episodes()[3].first_step, ra.num_steps());
+  EXPECT_NE(m.meta().config_json.find("merged_from"), std::string::npos);
+  EXPECT_TRUE(verify_shard(dir / "ab.h5").ok);
+  auto small = make_content(1, 13, 10, 20);
+  write_shard(dir / "small.h5", small);
+  EXPECT_THROW(merge_shards({dir / "a.h5", dir / "small.h5"}, dir / "bad.h5", "test"), DatasetError);
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad.h5"));
 }
 
 TEST(Shard, ListShardsSkipsEverythingButCompleteShards) {
