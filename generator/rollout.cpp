@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <condition_variable>
 #include <exception>
 #include <mutex>
 #include <optional>
@@ -13,8 +14,8 @@
 namespace raygate {
 namespace {
 
-// Batches per thread in one wave of Batches parallelism: more than one evens out batches
-// of unequal length without holding many frames.
+// Batches a thread may run ahead of the delivered ones, per thread: more than one evens
+// out batches of unequal length without holding many frames.
 constexpr size_t kBatchesPerThread = 2;
 
 struct Run {
@@ -134,40 +135,91 @@ std::vector<EpisodeResult> run_rollouts(const EnvConfig& config, size_t count, c
                 options.record_steps || options.record_frames};
 
   const size_t batch = static_cast<size_t>(options.batch_size);
-  const bool inside = options.parallelism == RolloutParallelism::InsidePolicy;
-  const size_t wave_batches = inside ? 1 : static_cast<size_t>(threads) * kBatchesPerThread;
+  const size_t batches = (count + batch - 1) / batch;
   std::vector<EpisodeResult> results(count);
-  std::vector<EpisodeTrace> traces;
   size_t states = 0;
-  for (size_t wave_begin = 0; wave_begin < count; wave_begin += wave_batches * batch) {
-    const size_t wave_end = std::min(count, wave_begin + wave_batches * batch);
-    const size_t batches = (wave_end - wave_begin + batch - 1) / batch;
-    traces.clear();
-    traces.resize(wave_end - wave_begin);
-    if (inside) {
-      run_batch(run, wave_begin, wave_end, traces.data(), threads);
-    } else {
-      std::exception_ptr failure;
-      std::mutex failure_mutex;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-      for (size_t b = 0; b < batches; ++b) {
-        const size_t begin = wave_begin + b * batch, end = std::min(wave_end, begin + batch);
-        try {
-          run_batch(run, begin, end, traces.data() + (begin - wave_begin), 1);
-        } catch (...) {
-          std::lock_guard<std::mutex> lock(failure_mutex);
-          if (!failure) failure = std::current_exception();
-        }
-      }
-      if (failure) std::rethrow_exception(failure);
-    }
+  // Hands a finished batch to the sink, in order (callers serialise this).
+  auto deliver = [&](std::vector<EpisodeTrace>& traces) {
+    size_t last = 0;
     for (EpisodeTrace& t : traces) {
       results[t.index] = {t.final_state.outcome, t.final_state.steps, t.final_state.reached_slot};
       states += static_cast<size_t>(t.final_state.steps);
+      last = t.index + 1;
       if (sink) sink->consume(std::move(t));
     }
-    if (progress) progress(wave_end, states);
+    traces.clear();
+    traces.shrink_to_fit();
+    if (progress) progress(last, states);
+  };
+
+  if (options.parallelism == RolloutParallelism::InsidePolicy) {
+    std::vector<EpisodeTrace> traces;
+    for (size_t b = 0; b < batches; ++b) {
+      const size_t begin = b * batch, end = std::min(count, begin + batch);
+      traces.resize(end - begin);
+      run_batch(run, begin, end, traces.data(), threads);
+      deliver(traces);
+    }
+    return results;
   }
+
+  // Batches: threads take batches in order; a finished batch waits until every earlier one
+  // is delivered, and the thread that completes the lowest undelivered batch delivers it and
+  // the ready ones after it while the other threads keep rolling out (writing overlaps
+  // rendering). No thread starts a batch more than `window` ahead of delivery, which bounds
+  // the frames held.
+  const size_t window = static_cast<size_t>(threads) * kBatchesPerThread;
+  std::vector<std::vector<EpisodeTrace>> finished(batches);
+  std::vector<char> ready(batches, 0);
+  size_t next = 0, delivered = 0;
+  bool delivering = false, failed = false;
+  std::exception_ptr failure;
+  std::mutex mutex;
+  std::condition_variable moved_on;
+  auto fail = [&](std::unique_lock<std::mutex>&) {
+    if (!failure) failure = std::current_exception();
+    failed = true;
+    moved_on.notify_all();
+  };
+#pragma omp parallel num_threads(threads)
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    while (!failed && next < batches) {
+      const size_t b = next++;
+      moved_on.wait(lock, [&] { return failed || b < delivered + window; });
+      if (failed) break;
+      lock.unlock();
+      std::vector<EpisodeTrace> traces(std::min(count, (b + 1) * batch) - b * batch);
+      try {
+        run_batch(run, b * batch, b * batch + traces.size(), traces.data(), 1);
+      } catch (...) {
+        lock.lock();
+        fail(lock);
+        break;
+      }
+      lock.lock();
+      finished[b] = std::move(traces);
+      ready[b] = 1;
+      if (delivering) continue;  // the delivering thread will pick it up
+      delivering = true;
+      while (!failed && delivered < batches && ready[delivered]) {
+        std::vector<EpisodeTrace> out = std::move(finished[delivered]);
+        lock.unlock();
+        try {
+          deliver(out);
+        } catch (...) {
+          lock.lock();
+          fail(lock);
+          break;
+        }
+        lock.lock();
+        ++delivered;
+        moved_on.notify_all();
+      }
+      delivering = false;
+    }
+  }
+  if (failure) std::rethrow_exception(failure);
   return results;
 }
 

@@ -75,7 +75,8 @@ struct RolloutPolicies {
   std::function<dataset::Actor(const Episode& episode, int step)> actor_of;
 };
 
-// Receives finished episodes on the calling thread, in episode order.
+// Receives finished episodes in episode order, one call at a time (from one of the rollout
+// threads in Batches parallelism, from the calling thread in InsidePolicy).
 class RolloutSink {
  public:
   virtual ~RolloutSink() = default;
@@ -84,11 +85,11 @@ class RolloutSink {
 
 // The episode with index i of a run; called from several threads at once.
 using EpisodeSource = std::function<Episode(size_t index)>;
-// Called on the calling thread after every wave of batches.
+// Called like the sink, after each delivered batch.
 using RolloutProgress = std::function<void(size_t episodes_done, size_t states_done)>;
 
 // Runs episodes 0 .. count-1 to their end; returns their results in episode order.
-// Episodes finish in waves of a few batches, so memory holds at most a wave's frames.
+// At most a few batches per thread are in flight, so memory holds only their frames.
 // Throws std::invalid_argument for bad options; rethrows the first exception of a policy.
 std::vector<EpisodeResult> run_rollouts(const EnvConfig& config, size_t count, const EpisodeSource& source,
                                         const RolloutPolicies& policies, const RolloutOptions& options = {},
