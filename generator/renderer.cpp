@@ -66,6 +66,7 @@ struct Scratch {
   Aligned<double> depth;
   Aligned<uint32_t> row;
   Aligned<int32_t> colmap[kObjectsPerEpisode];
+  Aligned<uint16_t> visible[kObjectsPerEpisode];
 
   void reserve(int wp) {
     if (capacity >= wp) return;
@@ -75,6 +76,7 @@ struct Scratch {
     depth.resize(wp);
     row.resize(wp);
     for (auto& c : colmap) c.resize(wp + kLanes);
+    for (auto& v : visible) v.resize(wp / kLanes + 2);
     capacity = wp;
   }
 };
@@ -101,7 +103,9 @@ struct SpriteDraw {
   double top = 0, rows_per_texel_inv = 0;
   const SpriteImage* image = nullptr;
   uint32_t shade = 256;
-  const int32_t* colmap = nullptr;
+  const int32_t* colmap = nullptr;   // texel column of each screen column in [x0, x1)
+  const uint16_t* visible = nullptr; // bit per column, 16 per word from x0: nearer than the wall
+  bool narrow = false;               // < 2 texels per column: 16 columns span < 32 texels
 };
 
 inline uint32_t shade_texel(uint32_t t, uint32_t s) {
@@ -122,7 +126,7 @@ void background_row_plain(const Scratch& f, const FlatRow& r, int wp, int y, uin
       const uint32_t ix = r.ix0 + r.bx * static_cast<uint32_t>(x);
       const uint32_t iy = r.iy0 + r.by * static_cast<uint32_t>(x);
       const uint32_t a = ix >> r.tile_shift, b = iy >> r.tile_shift;
-      uint32_t idx = (a ^ (b << 1) ^ (b >> 1) ^ (a >> 2)) & 7;
+      uint32_t idx = (a ^ (b << 1) ^ (b >> 2)) & 7;  // one of 8 tile tints, varied along both axes
       if ((ix & r.low_mask) < r.grout || (iy & r.low_mask) < r.grout) idx |= 8;
       out[x] = r.palette[idx];
     }
@@ -131,9 +135,9 @@ void background_row_plain(const Scratch& f, const FlatRow& r, int wp, int y, uin
 
 void sprite_row_plain(const SpriteDraw& s, const uint32_t* src, uint32_t* out) {
   for (int x = s.x0; x < s.x1; ++x) {
-    const int c = s.colmap[x];
-    if (c < 0) continue;
-    const uint32_t t = src[c];
+    const int k = x - s.x0;
+    if (!((s.visible[k / kLanes] >> (k % kLanes)) & 1)) continue;
+    const uint32_t t = src[s.colmap[x]];
     if (!(t & kTexelOpaque)) continue;
     out[x] = (t & kTexelFullbright) ? t : shade_texel(t, s.shade);
   }
@@ -180,8 +184,7 @@ void background_row_simd(const Scratch& f, const FlatRow& r, int wp, int y, uint
     __m512i colour = _mm512_setzero_si512();
     if (wall != 0xFFFF) {
       const __m512i a = _mm512_srl_epi32(ix, shift), b = _mm512_srl_epi32(iy, shift);
-      __m512i idx = _mm512_xor_si512(_mm512_xor_si512(a, _mm512_slli_epi32(b, 1)),
-                                     _mm512_xor_si512(_mm512_srli_epi32(b, 1), _mm512_srli_epi32(a, 2)));
+      __m512i idx = _mm512_xor_si512(a, _mm512_xor_si512(_mm512_slli_epi32(b, 1), _mm512_srli_epi32(b, 2)));
       idx = _mm512_and_si512(idx, seven);
       const __mmask16 g = _mm512_cmplt_epu32_mask(_mm512_and_si512(ix, low), grout) |
                           _mm512_cmplt_epu32_mask(_mm512_and_si512(iy, low), grout);
@@ -212,13 +215,20 @@ void sprite_row_simd(const SpriteDraw& s, const uint32_t* src, uint32_t* out) {
   const __m512i opaque = _mm512_set1_epi32(kTexelOpaque), bright = _mm512_set1_epi32(kTexelFullbright);
   const __m512i rb = _mm512_set1_epi32(0xFF00FF), g = _mm512_set1_epi32(0xFF00);
   const __m512i shade = _mm512_set1_epi32(s.shade);
+  const uint16_t* visible = s.visible;
   for (int x = s.x0; x < s.x1; x += kLanes) {
-    const int n = std::min(kLanes, s.x1 - x);
-    const __mmask16 in = static_cast<__mmask16>((1u << n) - 1);
-    const __m512i c = _mm512_maskz_loadu_epi32(in, s.colmap + x);
-    const __mmask16 valid = _mm512_mask_cmpge_epi32_mask(in, c, _mm512_setzero_si512());
+    const __mmask16 valid = *visible++;
     if (!valid) continue;
-    const __m512i t = _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), valid, c, src, 4);
+    const __m512i c = _mm512_loadu_si512(s.colmap + x);
+    __m512i t;
+    if (s.narrow) {
+      // The 16 columns read at most 32 consecutive texels: two loads and a permute.
+      const int base = s.colmap[x];
+      t = _mm512_permutex2var_epi32(_mm512_loadu_si512(src + base), _mm512_sub_epi32(c, _mm512_set1_epi32(base)),
+                                    _mm512_loadu_si512(src + base + kLanes));
+    } else {
+      t = _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), valid, c, src, 4);
+    }
     const __mmask16 draw = _mm512_mask_test_epi32_mask(valid, t, opaque);
     const __m512i lit_rb = _mm512_and_si512(_mm512_srli_epi32(_mm512_mullo_epi32(_mm512_and_si512(t, rb), shade), 8), rb);
     const __m512i lit_g = _mm512_and_si512(_mm512_srli_epi32(_mm512_mullo_epi32(_mm512_and_si512(t, g), shade), 8), g);
@@ -232,6 +242,10 @@ void pack_row_simd(const uint32_t* in, int w, uint8_t* out) {
   const __m512i bytes = _mm512_broadcast_i32x4(_mm_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1));
   const __m512i dwords = _mm512_setr_epi32(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, 15, 15, 15, 15);
   int x = 0;
+  // Full 64-byte stores: the 16 bytes past each block's 48 are rewritten by the next block
+  // (masked stores are slower). The row's last block is masked so nothing past it is touched.
+  for (; x + 2 * kLanes <= w; x += kLanes)
+    _mm512_storeu_si512(out + 3 * x, _mm512_permutexvar_epi32(dwords, _mm512_shuffle_epi8(_mm512_load_si512(in + x), bytes)));
   for (; x + kLanes <= w; x += kLanes) {
     const __m512i p = _mm512_permutexvar_epi32(dwords, _mm512_shuffle_epi8(_mm512_load_si512(in + x), bytes));
     _mm512_mask_storeu_epi8(out + 3 * x, (uint64_t{1} << 48) - 1, p);
@@ -521,12 +535,19 @@ struct Renderer::Impl {
       const double l = textures::light(depth);
       d.shade = static_cast<uint32_t>(std::lround(256 * std::min(1.0, 0.4 + 0.7 * l)));
       int32_t* cm = f.colmap[n].get();
+      uint16_t* vis = f.visible[n].get();
       const double cols = d.image->width / (right - left);
+      std::fill(vis, vis + (d.x1 - d.x0 + kLanes - 1) / kLanes, 0);
       for (int x = d.x0; x < d.x1; ++x) {
-        const int c = std::clamp(static_cast<int>(std::floor((x + 0.5 - left) * cols)), 0, d.image->width - 1);
-        cm[x] = depth < f.depth[x] ? c : -1;
+        cm[x] = std::clamp(static_cast<int>(std::floor((x + 0.5 - left) * cols)), 0, d.image->width - 1);
+        const int k = x - d.x0;
+        if (depth < f.depth[x]) vis[k / kLanes] |= static_cast<uint16_t>(1u << (k % kLanes));
       }
+      // Vector loads of a 16-column block may run past x1: keep those lanes in range.
+      for (int x = d.x1; x < d.x1 + kLanes; ++x) cm[x] = cm[d.x1 - 1];
       d.colmap = cm;
+      d.visible = vis;
+      d.narrow = cols < 2;
       out[n++] = d;
     }
     // Far to near (painter's order); insertion sort: at most five.

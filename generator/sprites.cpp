@@ -167,7 +167,7 @@ SpriteImage rasterise(const ObjectKind& k, Rgb c, double tpu, int grid) {
   SpriteImage img;
   img.width = std::max(1, static_cast<int>(std::lround(k.width * tpu)));
   img.height = std::max(1, static_cast<int>(std::lround(k.height * tpu)));
-  img.texels.assign(static_cast<size_t>(img.width) * img.height, 0);
+  img.texels.assign(static_cast<size_t>(img.width) * img.height + kSpritePadding, 0);
   const double sx = k.width / img.width, sz = k.height / img.height;
   for (int j = 0; j < img.height; ++j)
     for (int i = 0; i < img.width; ++i) {

@@ -15,9 +15,12 @@ namespace raygate {
 inline constexpr uint32_t kTexelOpaque = 1u << 24;
 inline constexpr uint32_t kTexelFullbright = 2u << 24;  // not darkened by distance (flames)
 
+// Transparent texels after the last row, so that vector loads may run past a row's end.
+inline constexpr int kSpritePadding = 32;
+
 struct SpriteImage {
   int width = 0, height = 0;      // texels; row 0 is the top of the object
-  std::vector<uint32_t> texels;   // height x width, row-major
+  std::vector<uint32_t> texels;   // height x width, row-major, then kSpritePadding zeros
 };
 
 struct Sprite {

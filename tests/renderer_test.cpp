@@ -120,7 +120,8 @@ TEST(Renderer, DeterministicAcrossCallsRenderersAndThreads) {
 }
 
 TEST(Renderer, PlainAndVectorKernelsGiveTheSameBytes) {
-  for (auto [w, h] : {std::pair{300, 168}, std::pair{123, 77}}) {
+  // 64 x 36 reaches the coarsest sprite levels (more than 2 texels per column: the gather path).
+  for (auto [w, h] : {std::pair{300, 168}, std::pair{123, 77}, std::pair{64, 36}}) {
     EnvConfig c;
     c.width = w;
     c.height = h;
