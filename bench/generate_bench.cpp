@@ -154,21 +154,21 @@ nlohmann::json GenerateBenchResult::to_json() const {
 }
 
 std::string GenerateBenchResult::to_text() const {
-  const double rest = seconds - seconds_writing - seconds_commit;
+  const double rest = seconds - seconds_commit;
   char b[1024];
   std::snprintf(b, sizeof b,
                 "generate: %llu episodes (%s, oracle %s), %llu frames at %dx%d, %d threads\n"
                 "end to end: %.0f recorded frames/s (%.2f s; target >= 10000 on 2 cores)\n"
                 "on disk: %.1f MB of %.1f MB raw frames = %.1f%% (target <= 30%%)\n"
-                "where the time goes: rollouts (render, oracle, compress) %.2f s (%.0f%%), shard writer "
-                "add_episode %.2f s (%.0f%%), commit %.2f s (%.0f%%)\n"
+                "where the time goes: rollouts (render, oracle, compress, and the writer's add_episode in one of "
+                "the threads: %.2f s of it) %.2f s (%.0f%%), commit %.2f s (%.0f%%)\n"
                 "without writing: render + oracle %.0f frames/s; + compress %.0f frames/s\n"
                 "CPU time per frame (all threads): end to end %.1f us, render + oracle %.1f us, + compress %.1f us "
                 "(%d cores at 100%% would give %.0f frames/s end to end)\n",
                 static_cast<unsigned long long>(episodes), mode.c_str(), oracle.c_str(),
                 static_cast<unsigned long long>(frames), width, height, threads, frames_per_second, seconds,
-                bytes_on_disk / 1e6, raw_bytes / 1e6, 100 * disk_share, rest, 100 * rest / seconds,
-                seconds_writing, 100 * seconds_writing / seconds, seconds_commit, 100 * seconds_commit / seconds,
+                bytes_on_disk / 1e6, raw_bytes / 1e6, 100 * disk_share, seconds_writing, rest, 100 * rest / seconds,
+                seconds_commit, 100 * seconds_commit / seconds,
                 render_frames_per_second, compress_frames_per_second, cpu_us_per_frame, render_cpu_us_per_frame,
                 compress_cpu_us_per_frame, threads, cpu_us_per_frame > 0 ? threads * 1e6 / cpu_us_per_frame : 0.0);
   return b;

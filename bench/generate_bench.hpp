@@ -27,7 +27,8 @@ struct GenerateBenchResult {
   int width = 0, height = 0;
   uint64_t episodes = 0, frames = 0;
   double seconds = 0, frames_per_second = 0;  // end to end: rollouts, render, oracle, compress, write, commit
-  double seconds_writing = 0, seconds_commit = 0;  // of `seconds`: in the shard writer
+  double seconds_writing = 0;  // in ShardWriter::add_episode, in a rollout thread (overlaps rendering)
+  double seconds_commit = 0;   // of `seconds`: ShardWriter::commit at the end
   double render_frames_per_second = 0;    // the rollouts alone (render + oracle), nothing written
   double compress_frames_per_second = 0;  // rollouts + compression, nothing written
   // Process CPU time (all threads, user + system) per recorded frame: holds on a busy

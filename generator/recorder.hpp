@@ -56,7 +56,7 @@ struct GenerateSummary {
   uint64_t episodes = 0, states = 0;
   uint64_t successes = 0, wrong_object = 0, timeouts = 0;
   double seconds = 0;          // wall time, end to end
-  double seconds_writing = 0;  // of which in ShardWriter::add_episode (frames come compressed: writing)
+  double seconds_writing = 0;  // in ShardWriter::add_episode (in a rollout thread, overlapping the others' rendering)
   double seconds_commit = 0;   // of which in ShardWriter::commit (checksums, verify, rename)
   uint64_t bytes_on_disk = 0;
   uint64_t raw_frame_bytes = 0;  // states * height * width * 3
