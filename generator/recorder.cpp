@@ -187,6 +187,7 @@ GenerateSummary record_shard(const GenerateOptions& o, Policy& oracle, Policy* l
   meta.tool_version = RAYGATE_VERSION;
   meta.height = o.config.height;
   meta.width = o.config.width;
+  meta.vocabulary = Catalog::standard().vocabulary();  // token id -> word; the writer checks every token
   dataset::ShardWriter writer(path, meta, threads);
   ShardRecorder recorder(writer, round, beta);
 

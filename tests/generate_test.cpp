@@ -264,6 +264,7 @@ TEST(GenerateCommand, WritesAShardAtTheDefaultFrameSize) {
   EXPECT_EQ(reader.meta().width, 300);
   EXPECT_EQ(reader.meta().height, 168);
   EXPECT_EQ(reader.meta().tool_version, RAYGATE_VERSION);
+  EXPECT_EQ(reader.meta().vocabulary, Catalog::standard().vocabulary());
   EXPECT_EQ(reader.episodes().size(), 6u);
   for (const auto& e : reader.episodes()) {
     EXPECT_EQ(e.split, "test");
