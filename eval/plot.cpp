@@ -90,7 +90,14 @@ cv::Mat plot_lines(const std::vector<Series>& series, const PlotOptions& o) {
   double x_pad = 0.04 * (x_hi - x_lo), y_pad = 0.03 * (y_hi - y_lo);
   double X0 = x_lo - x_pad, X1 = x_hi + x_pad, Y0 = y_lo - y_pad, Y1 = y_hi + y_pad;
 
-  const int left = 80, right = 24, top = o.title.empty() ? 24 : 56, bottom = 64;
+  // The legend sits right of the plot area, so it never hides a line.
+  int legend_text_w = 0;
+  for (const Series& s : series) {
+    int base = 0;
+    legend_text_w = std::max(legend_text_w, cv::getTextSize(s.label, kFont, 0.5, 1, &base).width);
+  }
+  const int legend_w = series.empty() ? 0 : legend_text_w + 56;
+  const int left = 80, right = series.empty() ? 24 : legend_w + 34, top = o.title.empty() ? 24 : 56, bottom = 64;
   const cv::Rect area(left, top, o.width - left - right, o.height - top - bottom);
   auto px = [&](double x) { return area.x + static_cast<int>(std::lround((x - X0) / (X1 - X0) * area.width)); };
   auto py = [&](double y) {
@@ -153,17 +160,11 @@ cv::Mat plot_lines(const std::vector<Series>& series, const PlotOptions& o) {
     for (const cv::Point& p : pts) draw_marker(plot, p, static_cast<int>(k / 10 + k), colour);
   }
 
-  // Legend, lower right inside the plot area.
+  // Legend, right of the plot area, top aligned.
   if (!series.empty()) {
-    int w = 0;
-    for (const Series& s : series) {
-      int base = 0;
-      w = std::max(w, cv::getTextSize(s.label, kFont, 0.5, 1, &base).width);
-    }
-    const int row = 22, box_w = w + 56, box_h = row * static_cast<int>(series.size()) + 10;
-    cv::Rect box(area.x + area.width - box_w - 10, area.y + area.height - box_h - 10, box_w, box_h);
+    const int row = 22, box_h = row * static_cast<int>(series.size()) + 10;
+    cv::Rect box(area.x + area.width + 16, area.y, legend_w, box_h);
     box &= cv::Rect(0, 0, img.cols, img.rows);
-    cv::rectangle(img, box, cv::Scalar(255, 255, 255), cv::FILLED);
     cv::rectangle(img, box, kInk, 1);
     for (size_t k = 0; k < series.size(); ++k) {
       int y = box.y + 5 + row * static_cast<int>(k) + row / 2;

@@ -7,6 +7,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "generator/map_view.hpp"
+
 namespace raygate::eval {
 namespace {
 bool ends_with(const std::string& s, const std::string& suffix) {
@@ -87,6 +89,83 @@ VideoResult FrameSink::close() {
   if (!ok) throw std::runtime_error("cannot write video strip " + path_);
   strip_.clear();
   return r;
+}
+
+// ---------------------------------------------------------------------------------------
+// Episode recordings.
+
+namespace {
+constexpr int kMapPixels = 336;  // the map's side; the frame is enlarged to its height
+constexpr double kFramesPerSecond = 3;
+
+const char* outcome_text(Outcome o) {
+  switch (o) {
+    case Outcome::Success: return "SUCCESS";
+    case Outcome::WrongObject: return "FAILURE: wrong object";
+    case Outcome::Timeout: return "FAILURE: timeout";
+    default: return "running";
+  }
+}
+const char* action_text(Action a) {
+  switch (a) {
+    case Action::TurnLeft: return "turn left";
+    case Action::TurnRight: return "turn right";
+    default: return "forward";
+  }
+}
+}  // namespace
+
+cv::Mat compose_state(const EnvConfig& config, const Episode& episode, const uint8_t* rgb,
+                      const std::vector<Pose>& trajectory, const std::string& caption, const Catalog& catalog) {
+  const cv::Mat frame = frame_to_bgr(rgb, config.width, config.height);
+  const cv::Mat map = draw_map(config, episode, trajectory.back(), &trajectory, kMapPixels, catalog);
+  return with_caption(side_by_side(frame, map), caption);
+}
+
+EpisodeRecorder::EpisodeRecorder(const std::string& path, const EnvConfig& config, int max_episodes,
+                                 const Catalog& catalog)
+    : path_(path), config_(config), max_episodes_(max_episodes), catalog_(&catalog), renderer_(config, catalog) {
+  if (max_episodes < 1) throw std::invalid_argument("video needs at least one episode");
+  if (!ends_with(path, ".mp4") && !ends_with(path, ".png"))
+    throw std::invalid_argument("video path must end in .mp4 or .png: " + path);
+}
+
+EpisodeRecorder::~EpisodeRecorder() = default;
+
+void EpisodeRecorder::add(const cv::Mat& composed) {
+  if (!sink_)
+    sink_ = std::make_unique<FrameSink>(path_, composed.size(), kFramesPerSecond, 4);
+  sink_->add(composed);
+}
+
+void EpisodeRecorder::consume(EpisodeTrace&& trace) {
+  if (episodes_ >= max_episodes_) return;
+  if (trace.frame_bytes == 0 || !trace.frames)
+    throw std::logic_error("video: the rollout recorded no raw frames (record_frames without compression)");
+  ++episodes_;
+  const Instruction& in = catalog_->instruction(trace.episode.instruction_id);
+  const std::string head = "episode " + std::to_string(episodes_) + ": " + in.text +
+                           (in.split == Split::Test ? " (zero-shot)" : "");
+  std::vector<Pose> path;
+  for (size_t s = 0; s < trace.steps.size(); ++s) {
+    path.push_back(trace.steps[s].pose);
+    add(compose_state(config_, trace.episode, trace.frame(s), path,
+                      head + "  |  step " + std::to_string(s + 1) + ": " + action_text(trace.steps[s].action),
+                      *catalog_));
+  }
+  // The final state: where the last action led, with the outcome.
+  path.push_back(trace.final_state.pose);
+  std::vector<uint8_t> last(renderer_.frame_bytes());
+  renderer_.render(trace.episode, trace.final_state.pose, last.data());
+  add(compose_state(config_, trace.episode, last.data(), path,
+                    head + "  |  " + outcome_text(trace.final_state.outcome) + " after " +
+                        std::to_string(trace.final_state.steps) + " steps",
+                    *catalog_));
+}
+
+VideoResult EpisodeRecorder::close() {
+  if (!sink_) throw std::runtime_error("video " + path_ + ": no episode was recorded");
+  return sink_->close();
 }
 
 }  // namespace raygate::eval

@@ -9,6 +9,11 @@
 
 #include <opencv2/core.hpp>
 
+#include "generator/catalog.hpp"
+#include "generator/config.hpp"
+#include "generator/renderer.hpp"
+#include "generator/rollout.hpp"
+
 namespace raygate::eval {
 
 struct VideoResult {
@@ -45,6 +50,40 @@ class FrameSink {
   std::unique_ptr<Writer> writer_;  // mp4
   std::vector<cv::Mat> strip_;  // png
 };
+
+// Records evaluation episodes like the paper's policy-execution figure: for every state,
+// the first-person frame beside the bird's-eye map with the trajectory so far, captioned
+// with the instruction, the step and the action taken; then one more frame of the final
+// state captioned with the outcome. An episode of length L gives L + 1 frames. Use as the
+// sink of evaluate_accuracy(..., record_frames = true); episodes past `max_episodes` are
+// ignored.
+class EpisodeRecorder final : public RolloutSink {
+ public:
+  EpisodeRecorder(const std::string& path, const EnvConfig& config, int max_episodes = 4,
+                  const Catalog& catalog = Catalog::standard());
+  ~EpisodeRecorder() override;
+  void consume(EpisodeTrace&& trace) override;
+  // Writes the file; throws std::runtime_error when no episode was recorded.
+  VideoResult close();
+  int episodes() const { return episodes_; }
+
+ private:
+  void add(const cv::Mat& composed);
+
+  std::string path_;
+  EnvConfig config_;
+  int max_episodes_;
+  const Catalog* catalog_;
+  Renderer renderer_;  // draws the final state, which the rollout does not record
+  int episodes_ = 0;
+  std::unique_ptr<FrameSink> sink_;  // opened at the first frame, when its size is known
+};
+
+// The composed picture of one state (BGR): frame (RGB HWC, config's size) beside the map of
+// `trajectory` (poses so far, the last one current), with `caption` beneath.
+cv::Mat compose_state(const EnvConfig& config, const Episode& episode, const uint8_t* rgb,
+                      const std::vector<Pose>& trajectory, const std::string& caption,
+                      const Catalog& catalog = Catalog::standard());
 
 // "out.mp4" -> "out.png".
 std::string png_path_for(const std::string& path);

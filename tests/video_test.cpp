@@ -10,7 +10,9 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "eval/accuracy.hpp"
 #include "eval/video.hpp"
+#include "oracle/oracle.hpp"
 
 namespace raygate::eval {
 namespace {
@@ -96,6 +98,43 @@ TEST_F(VideoTest, RejectsBadInput) {
   FrameSink sink(path("y.png"), {10, 10});
   EXPECT_THROW(sink.add(cv::Mat(11, 10, CV_8UC3)), std::invalid_argument);
   EXPECT_THROW(sink.close(), std::runtime_error);  // no frames
+}
+
+// Evaluation episodes through the recorder: L + 1 composed frames per episode of length L
+// (every state, then the outcome), at most max_episodes episodes.
+TEST_F(VideoTest, RecordsEvaluationEpisodesFrameByFrame) {
+  EnvConfig config;
+  config.width = 64;
+  config.height = 48;
+  Oracle oracle(config);
+  EvalOptions o;
+  o.config = config;
+  o.mode = Mode::Easy;
+  o.episodes = 5;
+  o.seed = 3;
+  o.threads = 2;
+  EpisodeRecorder recorder(path("episodes.png"), config, 3);
+  const AccuracyReport report = evaluate_accuracy(o, oracle, &recorder, true);
+  EXPECT_EQ(recorder.episodes(), 3);
+  // The episode lengths of the first three, from a run without a recorder (same seeds).
+  o.episodes = 3;
+  const AccuracyReport first3 = evaluate_accuracy(o, oracle);
+  const int frames = static_cast<int>(std::lround(first3.mean_length * 3)) + 3;
+  const VideoResult r = recorder.close();
+  EXPECT_EQ(r.frames, frames);
+  EXPECT_EQ(report.episodes, 5u);
+  cv::Mat strip = cv::imread(r.path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(strip.empty());
+  // Four tiles per row: the strip's height is a whole number of tiles.
+  const int rows = (frames + 3) / 4;
+  EXPECT_EQ(strip.rows % rows, 0);
+  EXPECT_GT(strip.cols, 4 * 2 * 64);  // frame beside map, four across
+}
+
+TEST_F(VideoTest, RecorderRejectsOtherExtensions) {
+  EXPECT_THROW(EpisodeRecorder(path("x.gif"), EnvConfig{}), std::invalid_argument);
+  EpisodeRecorder empty(path("y.mp4"), EnvConfig{});
+  EXPECT_THROW(empty.close(), std::runtime_error);
 }
 
 }  // namespace
