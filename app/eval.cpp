@@ -7,6 +7,7 @@
 #include "app/command.hpp"
 #include "app/env_flags.hpp"
 #include "eval/accuracy.hpp"
+#include "eval/video.hpp"
 #include "oracle/oracle.hpp"
 #include "train/learned_policy.hpp"
 
@@ -19,6 +20,8 @@ struct EvalFlags {
   long long episodes = 500, seed = 0;
   int threads = 0, batch = 64;
   bool json = false;
+  std::string video;       // record the first video_episodes episodes here (.mp4 or .png strip)
+  int video_episodes = 4;
   EnvFlags env;
 };
 
@@ -51,6 +54,12 @@ void add_eval(CLI::App& root) {
   cmd->add_option("--batch", f->batch, "episodes stepped in lockstep")->capture_default_str();
   cmd->add_flag("--json", f->json, "print one JSON object (keys accuracy, ci_low, ci_high, episodes, mean_length, "
                                    "wrong_object_rate, timeout_rate, mode, split, policy)");
+  cmd->add_option("--video", f->video,
+                  "record the first --video-episodes episodes: first-person frames beside the bird's-eye map with "
+                  "the trajectory, instruction and outcome captioned; out.mp4 (mp4v; a PNG strip if no writer "
+                  "opens) or out.png (a strip of tiles)");
+  cmd->add_option("--video-episodes", f->video_episodes, "episodes recorded by --video")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   add_env_flags(*cmd, f->env);
   cmd->callback([f] {
     EvalOptions o;
@@ -74,7 +83,14 @@ void add_eval(CLI::App& root) {
     }
     // A network parallelises its own batched inference; true-state policies run batches in parallel.
     o.parallelism = policy->needs_frames() ? RolloutParallelism::InsidePolicy : RolloutParallelism::Batches;
-    const AccuracyReport r = evaluate_accuracy(o, *policy);
+    std::unique_ptr<eval::EpisodeRecorder> video;
+    if (!f->video.empty()) video = std::make_unique<eval::EpisodeRecorder>(f->video, o.config, f->video_episodes);
+    const AccuracyReport r = evaluate_accuracy(o, *policy, video.get(), video != nullptr);
+    if (video) {
+      const eval::VideoResult v = video->close();
+      std::fprintf(stderr, "wrote %s: %d frames of %d episodes%s\n", v.path.c_str(), v.frames, video->episodes(),
+                   v.fell_back ? " (no mp4 writer: PNG strip instead)" : "");
+    }
     if (f->json) std::printf("%s\n", r.to_json().dump().c_str());
     else std::printf("%s", r.to_text().c_str());
   });
