@@ -3,9 +3,14 @@
 // batching of instructions, layouts, determinism and a short training run.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <numeric>
 #include <set>
+
+#include <nlohmann/json.hpp>
 
 #include "generator/random.hpp"
 #include "train/model.hpp"
@@ -253,6 +258,47 @@ TEST(Model, LearnsASmallBatch) {
   for (int b = 0; b < 3; ++b) {  // the oracle's action is now the most probable
     const float* p = m.probabilities() + 3 * b;
     EXPECT_EQ(std::max_element(p, p + 3) - p, kActions[b]) << "sample " << b;
+  }
+}
+
+std::string run(const std::string& args, int* status) {
+  const std::string cmd = std::string(RAYGATE_BINARY) + " " + args + " 2>&1";
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  std::string out;
+  std::array<char, 4096> buf;
+  while (size_t n = fread(buf.data(), 1, buf.size(), pipe.get())) out.append(buf.data(), n);
+  *status = pclose(pipe.release());
+  return out;
+}
+
+TEST(ModelCommand, PrintsShapesCountsAndThePapersFigure) {
+  int status = 0;
+  const std::string ga = run("model --model ga", &status);
+  EXPECT_EQ(status, 0) << ga;
+  for (const char* s : {"64x8x17", "conv1.weight", "[768, 32]", "[512, 8704]", "4919651", "5.09M"})
+    EXPECT_NE(ga.find(s), std::string::npos) << s << "\n" << ga;
+  const std::string concat = run("model --model concat --height 84 --width 150", &status);
+  EXPECT_EQ(status, 0) << concat;
+  EXPECT_EQ(concat.find("attention.weight"), std::string::npos);
+  EXPECT_NE(concat.find("5.21M"), std::string::npos) << concat;
+  const std::string bad = run("model --model lstm", &status);
+  EXPECT_NE(status, 0);
+}
+
+TEST(ModelCommand, BenchTrainAndInferReportJson) {
+  for (const char* what : {"train", "infer"}) {
+    int status = 0;
+    const std::string out = run(std::string("bench ") + what +
+                                    " --model concat --height 52 --width 68 --batch 4 --steps 1 --warmup 0 --threads 2 "
+                                    "--gemm-seconds 0.05 --json",
+                                &status);
+    ASSERT_EQ(status, 0) << out;
+    const auto j = nlohmann::json::parse(out);
+    EXPECT_GT(j.at("samples_per_second").get<double>(), 0);
+    EXPECT_GT(j.at("gemm_gflops").get<double>(), 0);
+    EXPECT_GT(j.at("roofline_samples_per_second").get<double>(), 0);
+    EXPECT_GT(j.at("share_of_roofline").get<double>(), 0);
+    EXPECT_EQ(j.at("batch").get<int>(), 4);
   }
 }
 
