@@ -97,6 +97,17 @@ TEST_F(CheckpointTest, FailedSaveLeavesTheOldFileAndNoTemporary) {
   for (const auto& e : fs::directory_iterator(dir_)) EXPECT_EQ(e.path().filename(), "c.h5");
 }
 
+TEST_F(CheckpointTest, SavingRemovesTemporariesOfKilledWriters) {
+  // A writer killed mid-save leaves <path>.tmp-<pid>; pid 2^22+1 is above Linux's pid_max
+  // default, so no such process exists. A live process's temporary is left alone.
+  std::ofstream(path("c.h5") + ".tmp-4194305") << "partial";
+  std::ofstream(path("c.h5") + ".tmp-1") << "init's";
+  save_checkpoint(path("c.h5"), small_checkpoint());
+  EXPECT_FALSE(fs::exists(path("c.h5") + ".tmp-4194305"));
+  EXPECT_TRUE(fs::exists(path("c.h5") + ".tmp-1"));
+  EXPECT_EQ(load_checkpoint(path("c.h5")).epoch, 3);
+}
+
 TEST_F(CheckpointTest, BadFilesGiveOneLineNamingTheFile) {
   const std::string missing = path("missing.h5");
   EXPECT_NE(error_of([&] { load_checkpoint(missing); }).find(missing + ": cannot open"), std::string::npos);

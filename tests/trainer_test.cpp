@@ -459,8 +459,9 @@ TEST_F(TrainerTest, PredictWritesEveryStateInDatasetOrder) {
     ASSERT_TRUE(one.next(b));
     model->forward(b.images.data(), b.tokens, b.layout);
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(probs[3 * 19 + c], model->probabilities()[c], 1e-5f);
-    if (ga)
+    if (ga) {
       for (int c = 0; c < 64; ++c) EXPECT_NEAR(attention[64 * 19 + c], model->attention()[c], 1e-5f);
+    }
   }
 }
 
@@ -564,6 +565,27 @@ TEST_F(TrainerTest, CommandLineTrainsResumesAndPredicts) {
   r = run("train --data " + d + " --out " + path("x.h5") + " --model lstm", dir_.string());
   EXPECT_NE(r.code, 0);
   EXPECT_TRUE(contains(r.err, "--model")) << r.err;
+}
+
+TEST_F(TrainerTest, MemoryBenchReportsEachRunsPeakRss) {
+  bench::TrainMemoryOptions o;
+  o.raygate = RAYGATE_BINARY;
+  o.work_dir = path("bench");
+  o.shard_counts = {1, 2};
+  o.data = {2, 4, kH, kW, 1};
+  o.batch = 4;
+  o.threads = 1;
+  const bench::TrainMemoryReport r = bench::run_train_memory_bench(o);
+  ASSERT_EQ(r.runs.size(), 2u);
+  EXPECT_EQ(r.runs[0].states, 8u);
+  EXPECT_EQ(r.runs[1].states, 16u);
+  for (const auto& run : r.runs) {
+    EXPECT_GT(run.max_rss_mb, 5.0);  // a real process's peak, not zero
+    EXPECT_LT(run.max_rss_mb, 2000.0);
+  }
+  EXPECT_TRUE(fs::exists(path("bench/ckpt-2.h5")));
+  EXPECT_TRUE(contains(bench::to_json(r), "\"max_rss_mb\""));
+  EXPECT_TRUE(contains(bench::to_text(r), "max RSS MB"));
 }
 
 // PyTorch loads the checkpoint and agrees with `raygate predict` (when torch is installed).

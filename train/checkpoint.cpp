@@ -1,6 +1,11 @@
 #include "train/checkpoint.hpp"
 
+#include <signal.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <filesystem>
 #include <cstdio>
 #include <cstring>
 
@@ -149,7 +154,30 @@ const NamedTensor* Checkpoint::find(const std::string& name) const {
   return nullptr;
 }
 
+namespace {
+
+// Temporaries `<path>.tmp-<pid>` left by a writer that was killed: removed when that
+// process no longer exists (another live writer's file is left alone).
+void remove_stale_temporaries(const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  const std::string prefix = target.filename().string() + ".tmp-";
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::string pid_text = name.substr(prefix.size());
+    if (pid_text.empty() || pid_text.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(pid_text));
+    if (pid != getpid() && kill(pid, 0) != 0 && errno == ESRCH) fs::remove(entry.path(), ec);
+  }
+}
+
+}  // namespace
+
 void save_checkpoint(const std::string& path, const Checkpoint& ckpt) {
+  remove_stale_temporaries(path);
   const std::string tmp = h5::temporary_path(path);
   try {
     {

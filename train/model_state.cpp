@@ -35,7 +35,7 @@ Checkpoint make_checkpoint(const Model& model, const RMSProp<float>* optimiser) 
   c.tool_version = RAYGATE_VERSION;
   for (const nn::Parameter<float>* p : model.parameters()) c.parameters.push_back(tensor_of(p->name, shape_of(*p), p->value));
   if (optimiser) {
-    auto& opt = const_cast<RMSProp<float>&>(*optimiser);  // state() has no const overload
+    const RMSProp<float>& opt = *optimiser;
     const auto& params = opt.parameters();
     for (const std::string& kind : opt.state_kinds())
       for (size_t i = 0; i < params.size(); ++i)
