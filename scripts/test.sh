@@ -4,4 +4,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh "$@"
 build=${RAYGATE_BUILD_DIR:-build}
-ctest --test-dir "$build" --output-on-failure -j "$(nproc)" --timeout 900
+# Passive OpenMP waits: suites run side by side, and spinning workers starve each other.
+OMP_WAIT_POLICY=passive ctest --test-dir "$build" --output-on-failure -j "$(nproc)" --timeout 900
