@@ -1,6 +1,7 @@
 #include "bench/train_bench.hpp"
 
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -19,6 +20,11 @@ namespace raygate::bench {
 namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double cpu_now(clockid_t clock) {
+  timespec t;
+  clock_gettime(clock, &t);
+  return t.tv_sec + t.tv_nsec * 1e-9;
+}
 
 train::ModelConfig config_of(const NetworkBenchOptions& o) {
   train::ModelConfig c;
@@ -84,8 +90,11 @@ int apply_threads(int threads) {
 
 void finish(NetworkBenchReport& r, double gflop_per_sample) {
   r.samples_per_second = r.options.batch * r.options.steps / r.seconds;
+  r.samples_per_cpu_second = r.options.batch * r.options.steps / r.cpu_seconds;
   r.gflop_per_sample = gflop_per_sample;
-  r.gemm_gflops = measure_gemm_gflops(r.threads, r.options.gemm_seconds);
+  r.gemm_gflops = measure_gemm_gflops(r.threads, r.options.gemm_seconds, &r.gemm_gflops_cpu);
+  // Per CPU-second, the network's GEMM work against one thread's GEMM rate per CPU-second.
+  r.share_of_roofline_cpu = r.samples_per_cpu_second * gflop_per_sample / (r.gemm_gflops_cpu / r.threads);
   r.roofline_samples_per_second = r.gemm_gflops / gflop_per_sample;
   r.share_of_roofline = r.samples_per_second / r.roofline_samples_per_second;
   r.achieved_gflops = r.samples_per_second * gflop_per_sample;
@@ -99,17 +108,18 @@ double training_flop_per_sample(const train::ModelConfig& config) {
   return 2.0 * (m.forward + m.weight_grad + m.input_grad);
 }
 
-double measure_gemm_gflops(int threads, double seconds) {
+double measure_gemm_gflops(int threads, double seconds, double* per_cpu_second) {
   using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const int m = 684, k = 2048, n = 64;  // conv2 at 3x168x300: positions x patch x channels
-  double rate = 0;
+  double rate = 0, cpu_rate = 0;
   // Each thread's own rate (its work over its own time), summed: the rate of all cores at once.
-#pragma omp parallel num_threads(threads) reduction(+ : rate)
+#pragma omp parallel num_threads(threads) reduction(+ : rate, cpu_rate)
   {
     Mat a = Mat::Random(m, k), b = Mat::Random(k, n), c(m, n);
     c.noalias() = a * b;  // warm up
 #pragma omp barrier
     const auto start = Clock::now();
+    const double cpu0 = cpu_now(CLOCK_THREAD_CPUTIME_ID);
     long reps = 0;
     do {
       c.noalias() = a * b;
@@ -117,7 +127,9 @@ double measure_gemm_gflops(int threads, double seconds) {
     } while (since(start) < seconds);
     const double elapsed = since(start);
     rate += 2.0 * m * n * k * reps / elapsed / 1e9 + 0.0f * c(0, 0);
+    cpu_rate += 2.0 * m * n * k * reps / (cpu_now(CLOCK_THREAD_CPUTIME_ID) - cpu0) / 1e9;
   }
+  if (per_cpu_second) *per_cpu_second = cpu_rate;
   return rate;
 }
 
@@ -137,9 +149,11 @@ NetworkBenchReport bench_train(const NetworkBenchOptions& o) {
   for (int i = 0; i < o.warmup; ++i)
     train::train_step(model, optimiser, data.frames.data(), data.instructions, data.actions.data(), loss);
   const auto t0 = Clock::now();
+  const double cpu0 = cpu_now(CLOCK_PROCESS_CPUTIME_ID);
   for (int i = 0; i < o.steps; ++i)
     r.last_loss = train::train_step(model, optimiser, data.frames.data(), data.instructions, data.actions.data(), loss);
   r.seconds = since(t0);
+  r.cpu_seconds = cpu_now(CLOCK_PROCESS_CPUTIME_ID) - cpu0;
   finish(r, training_flop_per_sample(c) / 1e9);
   return r;
 }
@@ -155,8 +169,10 @@ NetworkBenchReport bench_infer(const NetworkBenchOptions& o) {
   const SyntheticBatch data = synthetic_batch(c, o.batch, 11);
   for (int i = 0; i < o.warmup; ++i) model.forward(data.frames.data(), data.instructions);
   const auto t0 = Clock::now();
+  const double cpu0 = cpu_now(CLOCK_PROCESS_CPUTIME_ID);
   for (int i = 0; i < o.steps; ++i) model.forward(data.frames.data(), data.instructions);
   r.seconds = since(t0);
+  r.cpu_seconds = cpu_now(CLOCK_PROCESS_CPUTIME_ID) - cpu0;
   finish(r, inference_flop_per_sample(c) / 1e9);
   return r;
 }
@@ -175,7 +191,11 @@ std::string to_json(const NetworkBenchReport& r) {
                       {"achieved_gflops", r.achieved_gflops},
                       {"gemm_gflops", r.gemm_gflops},
                       {"roofline_samples_per_second", r.roofline_samples_per_second},
-                      {"share_of_roofline", r.share_of_roofline}};
+                      {"share_of_roofline", r.share_of_roofline},
+                      {"cpu_seconds", r.cpu_seconds},
+                      {"samples_per_cpu_second", r.samples_per_cpu_second},
+                      {"gemm_gflops_cpu", r.gemm_gflops_cpu},
+                      {"share_of_roofline_cpu", r.share_of_roofline_cpu}};
   if (r.what == "train") {
     j["loss"] = r.options.loss;
     j["last_loss"] = r.last_loss;
@@ -189,10 +209,12 @@ std::string to_text(const NetworkBenchReport& r) {
   std::snprintf(buf, sizeof buf,
                 "%s %s: batch %d, %dx%d, %d threads, %d steps in %.2f s\n"
                 "  %.1f %s (%.1f GFLOP/s of GEMM work, %.3f GFLOP per sample)\n"
-                "  float GEMM measured now: %.1f GFLOP/s -> roofline %.1f %s; reached %.0f%%\n",
+                "  float GEMM measured now: %.1f GFLOP/s -> roofline %.1f %s; reached %.0f%%\n"
+                "  by CPU time: %.1f %s per CPU-second (GEMM %.1f GFLOP/s per thread-CPU-second x %d); reached %.0f%%\n",
                 r.what.c_str(), r.options.model.c_str(), r.options.batch, r.options.height, r.options.width, r.threads,
                 r.options.steps, r.seconds, r.samples_per_second, unit, r.achieved_gflops, r.gflop_per_sample,
-                r.gemm_gflops, r.roofline_samples_per_second, unit, 100 * r.share_of_roofline);
+                r.gemm_gflops, r.roofline_samples_per_second, unit, 100 * r.share_of_roofline, r.samples_per_cpu_second,
+                unit, r.gemm_gflops_cpu / r.threads, r.threads, 100 * r.share_of_roofline_cpu);
   return buf;
 }
 

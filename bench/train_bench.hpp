@@ -32,6 +32,13 @@ struct NetworkBenchReport {
   double share_of_roofline = 0;
   double achieved_gflops = 0;
   double last_loss = 0;           // train: the last step's loss (finite: the run was real)
+  // The same by CPU time, which other processes on the machine do not inflate: the process's
+  // CPU seconds over the timed steps (spin-waits included, so it is a conservative view), and
+  // the GEMM's rate per thread-CPU-second summed over threads.
+  double cpu_seconds = 0;
+  double samples_per_cpu_second = 0;
+  double gemm_gflops_cpu = 0;     // what the threads would reach with the cores to themselves
+  double share_of_roofline_cpu = 0;
 };
 
 // Multiply-adds x 2 per sample of the network's GEMM-shaped work (convs, linears; the GRU is
@@ -42,7 +49,7 @@ double training_flop_per_sample(const train::ModelConfig& config);
 
 // Eigen float GEMM rate in GFLOP/s with `threads` threads each running its own single-threaded
 // product of conv2's shape ([684 x 2048] x [2048 x 64]), as the conv layers do.
-double measure_gemm_gflops(int threads, double seconds);
+double measure_gemm_gflops(int threads, double seconds, double* per_cpu_second = nullptr);
 
 NetworkBenchReport bench_train(const NetworkBenchOptions& options);
 NetworkBenchReport bench_infer(const NetworkBenchOptions& options);
