@@ -11,6 +11,8 @@
 #include <fstream>
 #include <map>
 
+#include <unistd.h>
+
 #include "generator/random.hpp"
 #include "train/model.hpp"
 #include "train/nn/threads.hpp"
