@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <stdexcept>
 #include <vector>
 
@@ -43,6 +44,12 @@ std::vector<View> make_views(const EnvConfig& config, int n, uint64_t seed) {
   return views;
 }
 
+double thread_cpu_seconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
 // Keeps the compiler from dropping stores nobody reads.
 inline void touch(void* p) { asm volatile("" : : "r"(p) : "memory"); }
 
@@ -69,14 +76,17 @@ RenderBenchReport run_render_bench(const RenderBenchOptions& o) {
   // Warm up: caches, sprite cache, clocks.
   for (int i = 0; i < std::min<int>(o.poses, 256); ++i) renderer.render(views[i].episode, views[i].pose, frame.data());
 
-  // Alternate batches of each until the budget is spent.
+  // Alternate batches of each until the budget (CPU time of this thread) is spent.
   constexpr int kBatch = 64;
   long rendered = 0, memsets = 0;
-  double render_s = 0, memset_s = 0, best_render = 1e30, best_memset = 1e30;
+  double render_cpu = 0, memset_cpu = 0, render_wall = 0, memset_wall = 0;
+  double best_render = 1e30, best_memset = 1e30;
   size_t next = 0;
-  const auto done = [&] { return o.frames ? rendered >= o.frames : render_s >= o.seconds; };
+  const auto done = [&] { return o.frames ? rendered >= o.frames : render_cpu >= o.seconds; };
+  const auto wall_since = [](Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); };
   while (!done()) {
     const int n = o.frames ? static_cast<int>(std::min<long>(kBatch, o.frames - rendered)) : kBatch;
+    double c0 = thread_cpu_seconds();
     auto t0 = Clock::now();
     for (int i = 0; i < n; ++i) {
       const View& v = views[next];
@@ -84,27 +94,32 @@ RenderBenchReport run_render_bench(const RenderBenchOptions& o) {
       renderer.render(v.episode, v.pose, frame.data());
       touch(frame.data());
     }
-    const double tr = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double tr = wall_since(t0), cr = thread_cpu_seconds() - c0;
+    c0 = thread_cpu_seconds();
     t0 = Clock::now();
     for (int i = 0; i < n; ++i) {
       std::memset(frame.data(), static_cast<int>((memsets + i) & 0xFF), frame.size());
       touch(frame.data());
     }
-    const double tm = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double tm = wall_since(t0), cm = thread_cpu_seconds() - c0;
     rendered += n;
     memsets += n;
-    render_s += tr;
-    memset_s += tm;
+    render_cpu += cr;
+    memset_cpu += cm;
+    render_wall += tr;
+    memset_wall += tm;
     if (n == kBatch) {
       best_render = std::min(best_render, tr);
       best_memset = std::min(best_memset, tm);
     }
   }
   r.frames = rendered;
-  r.seconds = render_s;
-  r.frames_per_second = rendered / render_s;
-  r.memset_frames_per_second = memsets / memset_s;
+  r.seconds = render_cpu;
+  r.frames_per_second = rendered / render_cpu;
+  r.memset_frames_per_second = memsets / memset_cpu;
   r.ratio_to_memset = r.frames_per_second / r.memset_frames_per_second;
+  r.wall_frames_per_second = rendered / render_wall;
+  r.wall_memset_frames_per_second = memsets / memset_wall;
   if (best_render < 1e30) {
     r.best_batch_frames_per_second = kBatch / best_render;
     r.best_batch_memset_frames_per_second = kBatch / best_memset;
@@ -112,7 +127,7 @@ RenderBenchReport run_render_bench(const RenderBenchOptions& o) {
 
   if (o.threads > 1) {
     // Every thread renders into its own frame for the same wall time.
-    const double budget = o.frames ? std::max(0.2, r.seconds) : o.seconds;
+    const double budget = o.frames ? std::max(0.2, render_wall) : o.seconds;
     long total = 0;
     double wall = 0;
 #pragma omp parallel num_threads(o.threads) reduction(+ : total)
@@ -145,12 +160,14 @@ std::string to_json(const RenderBenchReport& r) {
                    {"height", r.options.height},
                    {"frame_bytes", r.frame_bytes},
                    {"frames", r.frames},
-                   {"seconds", r.seconds},
+                   {"cpu_seconds", r.seconds},
                    {"frames_per_second", r.frames_per_second},
                    {"memset_frames_per_second", r.memset_frames_per_second},
                    {"ratio_to_memset", r.ratio_to_memset},
                    {"gigabytes_per_second", r.frames_per_second * r.frame_bytes / 1e9},
                    {"memset_gigabytes_per_second", r.memset_frames_per_second * r.frame_bytes / 1e9},
+                   {"wall_frames_per_second", r.wall_frames_per_second},
+                   {"wall_memset_frames_per_second", r.wall_memset_frames_per_second},
                    {"best_batch_frames_per_second", r.best_batch_frames_per_second},
                    {"best_batch_memset_frames_per_second", r.best_batch_memset_frames_per_second},
                    {"poses", r.options.poses},
@@ -166,12 +183,13 @@ std::string to_text(const RenderBenchReport& r) {
   char buf[1024];
   int n = std::snprintf(buf, sizeof buf,
                         "render %dx%d (%zu bytes/frame), %ld frames over %d varied views, one thread:\n"
-                        "  renderer  %10.0f frames/s  (%.2f GB/s written; best batch %.0f)\n"
-                        "  memset    %10.0f frames/s  (%.2f GB/s; best batch %.0f)\n"
+                        "  renderer  %10.0f frames/s per core  (%.2f GB/s written; wall clock %.0f, best batch %.0f)\n"
+                        "  memset    %10.0f frames/s per core  (%.2f GB/s; wall clock %.0f, best batch %.0f)\n"
                         "  ratio to memset: %.3f\n",
                         r.options.width, r.options.height, r.frame_bytes, r.frames, r.options.poses,
-                        r.frames_per_second, r.frames_per_second * r.frame_bytes / 1e9, r.best_batch_frames_per_second,
-                        r.memset_frames_per_second, r.memset_frames_per_second * r.frame_bytes / 1e9,
+                        r.frames_per_second, r.frames_per_second * r.frame_bytes / 1e9, r.wall_frames_per_second,
+                        r.best_batch_frames_per_second, r.memset_frames_per_second,
+                        r.memset_frames_per_second * r.frame_bytes / 1e9, r.wall_memset_frames_per_second,
                         r.best_batch_memset_frames_per_second, r.ratio_to_memset);
   std::string s(buf, n);
   if (r.threads > 1) {

@@ -17,18 +17,23 @@ struct RenderBenchOptions {
   uint64_t seed = 1;
 };
 
+// Rates are per second of the measuring thread's CPU time (CLOCK_THREAD_CPUTIME_ID): what
+// one core does, whether or not other processes share it. Wall-clock rates sit beside; on
+// an idle machine the two agree.
 struct RenderBenchReport {
   RenderBenchOptions options;
   long frames = 0;                          // single-thread frames rendered
-  double seconds = 0;                       // their wall time
-  double frames_per_second = 0;             // single thread, over the whole run
+  double seconds = 0;                       // their CPU time
+  double frames_per_second = 0;             // single thread, per CPU second, whole run
   double memset_frames_per_second = 0;      // memset of the frame buffer, same run
   double ratio_to_memset = 0;
-  double best_batch_frames_per_second = 0;  // fastest batch (least disturbed by others)
+  double wall_frames_per_second = 0;        // the same per wall-clock second
+  double wall_memset_frames_per_second = 0;
+  double best_batch_frames_per_second = 0;  // fastest batch by wall clock (least disturbed)
   double best_batch_memset_frames_per_second = 0;
   size_t frame_bytes = 0;
   int threads = 1;
-  double threaded_frames_per_second = 0;    // all threads together (threads > 1)
+  double threaded_frames_per_second = 0;    // all threads together, per wall second (threads > 1)
 };
 
 RenderBenchReport run_render_bench(const RenderBenchOptions& options);

@@ -154,6 +154,37 @@ void pack_row_plain(const uint32_t* in, int w, uint8_t* out) {
 #ifdef RAYGATE_RENDER_AVX512
 // ---- AVX-512 kernels: 16 pixels per step, same integer arithmetic as the plain ones ----
 
+// One row's flat: world coordinates of the 16 lanes, advanced one block at a time.
+struct FlatLanes {
+  __m512i ix, iy, step_x, step_y, low, grout, palette;
+  __m128i shift;
+
+  explicit FlatLanes(const FlatRow& r) {
+    const __m512i lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    ix = _mm512_add_epi32(_mm512_set1_epi32(r.ix0), _mm512_mullo_epi32(_mm512_set1_epi32(r.bx), lanes));
+    iy = _mm512_add_epi32(_mm512_set1_epi32(r.iy0), _mm512_mullo_epi32(_mm512_set1_epi32(r.by), lanes));
+    step_x = _mm512_set1_epi32(r.bx * kLanes);
+    step_y = _mm512_set1_epi32(r.by * kLanes);
+    low = _mm512_set1_epi32(r.low_mask);
+    grout = _mm512_set1_epi32(r.grout);
+    palette = _mm512_loadu_si512(r.palette);
+    shift = _mm_cvtsi32_si128(r.tile_shift);
+  }
+  __m512i colour() const {
+    const __m512i a = _mm512_srl_epi32(ix, shift), b = _mm512_srl_epi32(iy, shift);
+    __m512i idx = _mm512_xor_si512(a, _mm512_xor_si512(_mm512_slli_epi32(b, 1), _mm512_srli_epi32(b, 2)));
+    idx = _mm512_and_si512(idx, _mm512_set1_epi32(7));
+    const __mmask16 g = _mm512_cmplt_epu32_mask(_mm512_and_si512(ix, low), grout) |
+                        _mm512_cmplt_epu32_mask(_mm512_and_si512(iy, low), grout);
+    idx = _mm512_mask_or_epi32(idx, g, idx, _mm512_set1_epi32(8));
+    return _mm512_permutexvar_epi32(idx, palette);
+  }
+  void advance() {
+    ix = _mm512_add_epi32(ix, step_x);
+    iy = _mm512_add_epi32(iy, step_y);
+  }
+};
+
 void background_row_simd(const Scratch& f, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
   // Local copies: the compiler cannot otherwise prove that `out` does not alias them.
   const int32_t* __restrict top = f.top.get();
@@ -167,47 +198,27 @@ void background_row_simd(const Scratch& f, const FlatRow& r, int wp, int y, uint
   const uint32_t* __restrict c3 = f.course[3].get();
   const uint32_t* __restrict mortar = f.mortar.get();
   const __m512i yv = _mm512_set1_epi32(y);
-  const __m512i lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-  __m512i ix = _mm512_add_epi32(_mm512_set1_epi32(r.ix0), _mm512_mullo_epi32(_mm512_set1_epi32(r.bx), lanes));
-  __m512i iy = _mm512_add_epi32(_mm512_set1_epi32(r.iy0), _mm512_mullo_epi32(_mm512_set1_epi32(r.by), lanes));
-  const __m512i step_x = _mm512_set1_epi32(r.bx * kLanes), step_y = _mm512_set1_epi32(r.by * kLanes);
-  const __m512i low = _mm512_set1_epi32(r.low_mask), grout = _mm512_set1_epi32(r.grout);
-  const __m512i palette = _mm512_loadu_si512(r.palette);
-  const __m128i shift = _mm_cvtsi32_si128(r.tile_shift);
-  const __m512i seven = _mm512_set1_epi32(7), eight = _mm512_set1_epi32(8);
   const __m512i course_low = _mm512_set1_epi32((1u << (kWallFrac + textures::kBrickHeightLog2)) - 1);
   const __m512i course_bit0 = _mm512_set1_epi32(1u << (kWallFrac + textures::kBrickHeightLog2));
   const __m512i course_bit1 = _mm512_set1_epi32(2u << (kWallFrac + textures::kBrickHeightLog2));
-  for (int x = 0; x < wp; x += kLanes) {
+  FlatLanes flat(r);
+  for (int x = 0; x < wp; x += kLanes, flat.advance()) {
+    // Blocks wholly flat or wholly wall (most of them) compute only that.
     const __mmask16 wall = _mm512_cmple_epi32_mask(_mm512_load_si512(top + x), yv) &
                            _mm512_cmpgt_epi32_mask(_mm512_load_si512(bottom + x), yv);
     __m512i colour = _mm512_setzero_si512();
-    if (wall != 0xFFFF) {
-      const __m512i a = _mm512_srl_epi32(ix, shift), b = _mm512_srl_epi32(iy, shift);
-      __m512i idx = _mm512_xor_si512(a, _mm512_xor_si512(_mm512_slli_epi32(b, 1), _mm512_srli_epi32(b, 2)));
-      idx = _mm512_and_si512(idx, seven);
-      const __mmask16 g = _mm512_cmplt_epu32_mask(_mm512_and_si512(ix, low), grout) |
-                          _mm512_cmplt_epu32_mask(_mm512_and_si512(iy, low), grout);
-      idx = _mm512_mask_or_epi32(idx, g, idx, eight);
-      colour = _mm512_permutexvar_epi32(idx, palette);
-    }
+    if (wall != 0xFFFF) colour = flat.colour();
     if (wall) {
-      const __m512i v = _mm512_add_epi32(_mm512_load_si512(v0 + x),
-                                         _mm512_mullo_epi32(_mm512_load_si512(dv + x), yv));
+      const __m512i v = _mm512_add_epi32(_mm512_load_si512(v0 + x), _mm512_mullo_epi32(_mm512_load_si512(dv + x), yv));
       const __mmask16 b0 = _mm512_test_epi32_mask(v, course_bit0), b1 = _mm512_test_epi32_mask(v, course_bit1);
-      const __m512i c01 = _mm512_mask_blend_epi32(b0, _mm512_load_si512(c0 + x),
-                                                  _mm512_load_si512(c1 + x));
-      const __m512i c23 = _mm512_mask_blend_epi32(b0, _mm512_load_si512(c2 + x),
-                                                  _mm512_load_si512(c3 + x));
-      __m512i w = _mm512_mask_blend_epi32(b1, c01, c23);
-      const __mmask16 m = _mm512_cmplt_epu32_mask(_mm512_and_si512(v, course_low),
-                                                  _mm512_load_si512(mortar_threshold + x));
-      w = _mm512_mask_blend_epi32(m, w, _mm512_load_si512(mortar + x));
+      const __m512i c01 = _mm512_mask_blend_epi32(b0, _mm512_load_si512(c0 + x), _mm512_load_si512(c1 + x));
+      const __m512i c23 = _mm512_mask_blend_epi32(b0, _mm512_load_si512(c2 + x), _mm512_load_si512(c3 + x));
+      const __mmask16 m =
+          _mm512_cmplt_epu32_mask(_mm512_and_si512(v, course_low), _mm512_load_si512(mortar_threshold + x));
+      const __m512i w = _mm512_mask_blend_epi32(m, _mm512_mask_blend_epi32(b1, c01, c23), _mm512_load_si512(mortar + x));
       colour = _mm512_mask_blend_epi32(wall, colour, w);
     }
     _mm512_store_si512(out + x, colour);
-    ix = _mm512_add_epi32(ix, step_x);
-    iy = _mm512_add_epi32(iy, step_y);
   }
 }
 
@@ -567,25 +578,21 @@ struct Renderer::Impl {
     const double dir_x = std::cos(pose.heading), dir_y = std::sin(pose.heading);
     const double right_x = dir_y, right_y = -dir_x;
     const double first = column_offset[0];  // the slope at column 0
-    uint32_t* row = f.row.get();
-    for (int y = 0; y < H; ++y) {
+    const auto flat_row = [&](int y) {
       const double d = row_distance[y];
-      const bool floor = row_is_floor[y];
-      const int tile_log2 = floor ? textures::kFloorTileLog2 : textures::kCeilingTileLog2;
       FlatRow r;
       r.ix0 = static_cast<uint32_t>(fixed(pose.x + d * (dir_x + right_x * first), kFlatFrac));
       r.iy0 = static_cast<uint32_t>(fixed(pose.y + d * (dir_y + right_y * first), kFlatFrac));
-      r.bx = static_cast<uint32_t>(fixed(d * right_x / focal, kFlatFrac));
-      r.by = static_cast<uint32_t>(fixed(d * right_y / focal, kFlatFrac));
-      r.tile_shift = kFlatFrac + tile_log2;
+      r.bx = static_cast<uint32_t>(fixed(d * right_x * inv_focal, kFlatFrac));
+      r.by = static_cast<uint32_t>(fixed(d * right_y * inv_focal, kFlatFrac));
+      r.tile_shift = kFlatFrac + (row_is_floor[y] ? textures::kFloorTileLog2 : textures::kCeilingTileLog2);
       r.low_mask = (1u << r.tile_shift) - 1;
       r.grout = row_grout[y];
       r.palette = row_palette.get() + 16 * y;
-#ifdef RAYGATE_RENDER_AVX512
-      if (simd) background_row_simd(f, r, Wp, y, row);
-      else
-#endif
-        background_row_plain(f, r, Wp, y, row);
+      return r;
+    };
+    // Sprites over the row's background, then the row packed to RGB.
+    const auto finish_row = [&](int y, uint32_t* row) {
       for (int i = 0; i < n; ++i) {
         const SpriteDraw& s = draws[i];
         if (y < s.y0 || y >= s.y1) continue;
@@ -604,6 +611,16 @@ struct Renderer::Impl {
       else
 #endif
         pack_row_plain(row, W, dst);
+    };
+    uint32_t* row = f.row.get();
+    for (int y = 0; y < H; ++y) {
+      const FlatRow r = flat_row(y);
+#ifdef RAYGATE_RENDER_AVX512
+      if (simd) background_row_simd(f, r, Wp, y, row);
+      else
+#endif
+        background_row_plain(f, r, Wp, y, row);
+      finish_row(y, row);
     }
   }
 };

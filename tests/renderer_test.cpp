@@ -311,7 +311,9 @@ TEST(Renderer, WallsHideObjectsBehindThemAndNearObjectsHideFarOnes) {
   const Frame card_alone = render(r, lone(card, kPose.x + 100, kPose.y), kPose);
   const auto card_mask = changed(card_alone, empty, c.width, c.height);
   for (size_t i = 0; i < card_mask.size(); ++i) {
-    if (card_mask[i]) ASSERT_TRUE(std::equal(&f[3 * i], &f[3 * i + 3], &card_alone[3 * i])) << "pixel " << i;
+    if (card_mask[i]) {
+      ASSERT_TRUE(std::equal(&f[3 * i], &f[3 * i + 3], &card_alone[3 * i])) << "pixel " << i;
+    }
   }
 }
 
