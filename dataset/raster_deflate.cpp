@@ -194,6 +194,14 @@ inline uint64_t load64(const uint8_t* p) {
 
 inline size_t match_length(const uint8_t* a, const uint8_t* b, size_t max) {
   size_t n = 0;
+#if defined(__AVX2__)
+  while (n + 32 <= max) {
+    const uint32_t eq = uint32_t(_mm256_movemask_epi8(_mm256_cmpeq_epi8(
+        _mm256_loadu_si256((const __m256i*)(a + n)), _mm256_loadu_si256((const __m256i*)(b + n)))));
+    if (eq != 0xffffffffu) return n + size_t(__builtin_ctz(~eq));
+    n += 32;
+  }
+#endif
   while (n + 8 <= max) {
     const uint64_t x = load64(a + n) ^ load64(b + n);
     if (x) return n + (__builtin_ctzll(x) >> 3);
@@ -306,8 +314,9 @@ class Parse {
       k = __builtin_ctzll(s);
       const size_t i = b + k, max = std::min(kMaxMatch, n_ - i);
       size_t len1 = ones_from(e1, k), len2 = ones_from(e2, k);
-      if (len1 == 64 - k) len1 = match_length(p_ + i, p_ + i - d1_, max);
-      if (len2 == 64 - k && d2_) len2 = match_length(p_ + i, p_ + i - d2_, max);
+      // A run to the window's end goes on past it: extend from there.
+      if (len1 == 64 - k) len1 += match_length(a + 64, a + 64 - d1_, max - len1);
+      if (len2 == 64 - k && d2_) len2 += match_length(a + 64, a + 64 - d2_, max - len2);
       k = take(i, std::min(len1, max), std::min(len2, max)) - b;
     }
     return b + k;

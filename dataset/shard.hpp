@@ -73,6 +73,9 @@ class ShardReader {
   void read_frames(const std::vector<size_t>& indices, uint8_t* out, int threads = 1) const;
   // The stored bytes of a frame's chunk, checked against /checksums/frames. Thread-safe.
   CompressedFrame read_chunk(size_t index) const;
+  // The chunks of frames first .. first+count-1 (for verify and merge), each checked
+  // against its checksum; throws naming the first bad one.
+  std::vector<CompressedFrame> read_chunks(size_t first, size_t count) const;
 
  private:
   struct Impl;

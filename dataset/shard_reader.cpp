@@ -41,6 +41,8 @@ struct ShardReader::Impl {
   size_t frame_bytes = 0;
   h5::Id file, frames;
   nlohmann::json sums;  // dataset path -> CRC-32
+  // The stored bytes of frame `index`'s chunk, checked against its checksum.
+  CompressedFrame read_stored(size_t index) const;
 
   void open();
   void check_sum(const std::string& path, const void* data, size_t bytes) const;
@@ -267,31 +269,41 @@ const std::vector<StepRecord>& ShardReader::steps() const { return impl_->steps;
 size_t ShardReader::num_steps() const { return impl_->steps.size(); }
 size_t ShardReader::frame_bytes() const { return impl_->frame_bytes; }
 
-CompressedFrame ShardReader::read_chunk(size_t index) const {
-  const Impl& m = *impl_;
-  if (index >= m.steps.size())
-    m.where.fail("frame " + std::to_string(index) + " is out of range (" + std::to_string(m.steps.size()) + " frames)");
+CompressedFrame ShardReader::Impl::read_stored(size_t index) const {
+  if (index >= steps.size())
+    where.fail("frame " + std::to_string(index) + " is out of range (" + std::to_string(steps.size()) + " frames)");
   CompressedFrame c;
   {
+    // (H5Dget_chunk_info_by_coord would give the address for a plain pread, but in HDF5
+    // 1.10 it walks the whole chunk index: 50 us a call.)
     std::lock_guard<std::mutex> lock(hdf5_mutex());
     h5::quiet();
     const hsize_t offset[4] = {index, 0, 0, 0};
     hsize_t size = 0;
-    if (H5Dget_chunk_storage_size(m.frames.get(), offset, &size) < 0 || size == 0)
-      m.where.fail_hdf5(m.frame_name(index) + " has no stored chunk");
-    if (size > m.frame_bytes + 1024)
-      m.where.fail(m.frame_name(index) + " has a chunk of " + std::to_string(size) + " bytes, more than a frame");
+    if (H5Dget_chunk_storage_size(frames.get(), offset, &size) < 0 || size == 0)
+      where.fail_hdf5(frame_name(index) + " has no stored chunk");
+    if (size > frame_bytes + 1024)
+      where.fail(frame_name(index) + " has a chunk of " + std::to_string(size) + " bytes, more than a frame");
     c.bytes.resize(size);
     uint32_t mask = 0;
-    if (H5Dread_chunk(m.frames.get(), H5P_DEFAULT, offset, &mask, c.bytes.data()) < 0)
-      m.where.fail_hdf5("cannot read " + m.frame_name(index));
+    if (H5Dread_chunk(frames.get(), H5P_DEFAULT, offset, &mask, c.bytes.data()) < 0)
+      where.fail_hdf5("cannot read " + frame_name(index));
     c.raw = mask & 1u;
   }
   c.crc32 = crc32(c.bytes.data(), c.bytes.size());
-  if (c.crc32 != m.frame_crc[index])
-    m.where.fail(m.frame_name(index) + ": chunk checksum mismatch (stored " + hex(m.frame_crc[index]) +
-                 ", computed " + hex(c.crc32) + "): the frame is damaged");
+  if (c.crc32 != frame_crc[index])
+    where.fail(frame_name(index) + ": chunk checksum mismatch (stored " + hex(frame_crc[index]) + ", computed " +
+               hex(c.crc32) + "): the frame is damaged");
   return c;
+}
+
+CompressedFrame ShardReader::read_chunk(size_t index) const { return impl_->read_stored(index); }
+
+std::vector<CompressedFrame> ShardReader::read_chunks(size_t first, size_t count) const {
+  std::vector<CompressedFrame> chunks;
+  chunks.reserve(count);
+  for (size_t k = 0; k < count; ++k) chunks.push_back(impl_->read_stored(first + k));
+  return chunks;
 }
 
 void ShardReader::read_frame(size_t index, uint8_t* out) const {

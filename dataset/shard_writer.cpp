@@ -72,14 +72,25 @@ struct ShardWriter::Impl {
   std::vector<uint32_t> frame_crc;
   std::vector<EpisodeRecord> episodes;
   uint64_t frame_bytes_written = 0;
+  // Writeback is started every kWritebackBytes, so the fsync at commit has little left.
+  static constexpr uint64_t kWritebackBytes = uint64_t(32) << 20;
+  int writeback_fd = -1;
+  uint64_t writeback_mark = 0;
   bool committed = false, broken = false;
 
   void create();
   void append(const EpisodeRecord& e, const std::vector<StepRecord>& steps, std::vector<CompressedFrame> chunks);
   void write_tables();
+  void start_writeback() {
+    if (writeback_fd < 0 || frame_bytes_written - writeback_mark < kWritebackBytes) return;
+    ::sync_file_range(writeback_fd, 0, 0, SYNC_FILE_RANGE_WRITE);  // asynchronous; a hint only
+    writeback_mark = frame_bytes_written;
+  }
   void discard() noexcept {
     frames.close();
     file.close();
+    if (writeback_fd >= 0) ::close(writeback_fd);
+    writeback_fd = -1;
     if (!committed && !temp_path.empty()) ::unlink(temp_path.c_str());
   }
 };
@@ -97,6 +108,7 @@ void ShardWriter::Impl::create() {
   w.check(H5Pset_attr_phase_change(fcpl.get(), 32, 24), "cannot set attribute storage");
   file = w.check(H5Fcreate(temp_path.c_str(), H5F_ACC_EXCL, fcpl.get(), fapl.get()), H5Fclose,
                  "cannot create " + temp_path);
+  writeback_fd = ::open(temp_path.c_str(), O_RDONLY | O_CLOEXEC);
 
   // /frames: one frame per chunk, deflate in the pipeline (we write the deflated bytes).
   const hsize_t H = hsize_t(meta.height), W = hsize_t(meta.width);
@@ -153,6 +165,7 @@ void ShardWriter::Impl::append(const EpisodeRecord& e, const std::vector<StepRec
   episodes.push_back(e);
   episodes.back().first_step = first;
   broken = false;
+  start_writeback();
 }
 
 void ShardWriter::Impl::write_tables() {

@@ -205,7 +205,9 @@ TEST_F(BadFiles, EveryFlippedFrameChunkIsNamed) {
     std::vector<uint8_t> frame(size_t(content_.meta.height) * content_.meta.width * 3);
     const ShardReader r(path);  // the small arrays are fine: it opens, but the frame is refused
     EXPECT_THROW(r.read_frame(i, frame.data()), DatasetError);
-    if (i > 0) EXPECT_NO_THROW(r.read_frame(i - 1, frame.data()));
+    if (i > 0) {
+      EXPECT_NO_THROW(r.read_frame(i - 1, frame.data()));
+    }
     std::filesystem::remove(path);
   }
 }
@@ -277,7 +279,7 @@ TEST_F(BadFiles, FlipsAnywhereAreCaughtOrHarmless) {
 TEST_F(BadFiles, FlipsInAttributesAreCaught) {
   // Attribute text sits in the root object header, under its checksum.
   const auto bytes = file_bytes(good_);
-  for (const std::string needle : {std::string("raygate-shard"), content_.meta.config_json, std::string("crc32")}) {
+  for (const std::string& needle : {std::string("raygate-shard"), content_.meta.config_json, std::string("crc32")}) {
     const auto it = std::search(bytes.begin(), bytes.end(), needle.begin(), needle.end());
     ASSERT_NE(it, bytes.end()) << needle;
     const std::string path = copy("attr.h5");

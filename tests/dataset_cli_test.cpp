@@ -111,7 +111,7 @@ TEST_F(Cli, VerifyPrintsOneLinePerShardAndFailsOnAnyBadOne) {
 TEST_F(Cli, BadFilesGiveOneErrorLine) {
   const std::string text = "not a shard\n";
   testing::put_file_bytes(dir_ / "text.h5", std::vector<uint8_t>(text.begin(), text.end()));
-  for (const std::string args : {"info " + (dir_ / "text.h5"), "info " + dir_.path(), "info " + (dir_ / "none.h5"),
+  for (const std::string& args : {"info " + (dir_ / "text.h5"), "info " + dir_.path(), "info " + (dir_ / "none.h5"),
                                  "verify " + (dir_ / "none"), "info " + (dir_ / "empty")}) {
     const CommandRun r = raygate(args);
     EXPECT_EQ(r.exit_code, 1) << args;
