@@ -140,6 +140,19 @@ void huffman_lengths(const uint32_t* freq, int n, int limit, uint8_t* lengths) {
     for (int k = 0; k < count[l]; ++k) lengths[syms[i++]] = uint8_t(l);
 }
 
+struct ByteReversal {
+  uint8_t of[256];
+  ByteReversal() {
+    for (int v = 0; v < 256; ++v) {
+      int r = 0;
+      for (int b = 0; b < 8; ++b) r |= ((v >> b) & 1) << (7 - b);
+      of[v] = uint8_t(r);
+    }
+  }
+};
+const ByteReversal kByteReversal;
+const uint8_t* const kReversed = kByteReversal.of;
+
 // Canonical codes for the lengths, bit-reversed because deflate packs bits LSB first.
 void huffman_codes(const uint8_t* lengths, int n, uint16_t* codes) {
   int count[kMaxCodeBits + 1] = {};
@@ -154,9 +167,9 @@ void huffman_codes(const uint8_t* lengths, int n, uint16_t* codes) {
   for (int s = 0; s < n; ++s) {
     const int l = lengths[s];
     if (!l) continue;
-    uint32_t c = next[l]++, r = 0;
-    for (int b = 0; b < l; ++b) r |= ((c >> b) & 1u) << (l - 1 - b);
-    codes[s] = uint16_t(r);
+    const uint32_t c = next[l]++;
+    const uint32_t r = uint32_t(kReversed[c & 0xff]) << 8 | kReversed[c >> 8];  // 16-bit reverse
+    codes[s] = uint16_t(r >> (16 - l));
   }
 }
 
@@ -211,132 +224,128 @@ inline size_t match_length(const uint8_t* a, const uint8_t* b, size_t max) {
   return n;
 }
 
-// Greedy parse into items: a literal run (bit 31 clear: its length) or a match (bit 31
-// set, length in bits 0-8, distance in bits 9-24), counting symbol frequencies. The rule
-// at each position: take the longer of the two candidate matches (the nearer on ties)
-// when it has at least kMinMatch bytes, else a literal. The SIMD path applies the same
-// rule 64 positions at a time, so every build gives the same stream.
-class Parse {
- public:
-  uint32_t litlen_freq[kLitLenSymbols];
-  uint32_t dist_freq[kDistSymbols];
+// Symbol counts of a parse.
+struct Counts {
+  uint32_t literal[4][257];  // four tables, so repeated bytes do not wait on each other; 256: padding
+  uint32_t length[kMaxMatch + 1];
+  uint32_t dist[kDistSymbols];
+};
 
-  const uint32_t* begin() const { return items_.data(); }
-  const uint32_t* end() const { return next_; }
-
-  void run(const uint8_t* p, size_t n, size_t d1, size_t d2, bool simd) {
-    if (items_.size() < n + 1) items_.resize(n + 1);  // at most one item per byte
-    next_ = items_.data();
-    std::fill(std::begin(litlen_freq), std::end(litlen_freq), 0);
-    std::fill(std::begin(dist_freq), std::end(dist_freq), 0);
-    std::fill(&literal_freq_[0][0], &literal_freq_[0][0] + 4 * 257, 0);
-    p_ = p;
-    n_ = n;
-    d1_ = d1;
-    d2_ = d2;
-    run_start_ = 0;
-    sym1_ = distance_code(d1).symbol;
-    sym2_ = distance_code(d2 ? d2 : d1).symbol;
-    size_t i = 0;
-    [[maybe_unused]] const size_t simd_from = std::max(d1, d2);
-    while (i < n) {
 #if defined(__AVX2__)
-      if (simd && i >= simd_from && i + 64 <= n) {
-        i = scan_window(i);
-        continue;
-      }
+// Bit k: byte a[k] equals byte b[k], k < 64.
+inline uint64_t equal_mask(const uint8_t* a, const uint8_t* b) {
+#if defined(__AVX512BW__)
+  return _mm512_cmpeq_epi8_mask(_mm512_loadu_si512(a), _mm512_loadu_si512(b));
+#else
+  const __m256i lo = _mm256_cmpeq_epi8(_mm256_loadu_si256((const __m256i*)a), _mm256_loadu_si256((const __m256i*)b));
+  const __m256i hi = _mm256_cmpeq_epi8(_mm256_loadu_si256((const __m256i*)(a + 32)),
+                                       _mm256_loadu_si256((const __m256i*)(b + 32)));
+  return uint64_t(uint32_t(_mm256_movemask_epi8(lo))) | uint64_t(uint32_t(_mm256_movemask_epi8(hi))) << 32;
 #endif
-      i = decide(i);
+}
+
+// Length of the run of set bits of e from bit k; 64 - k means it reaches the window end.
+inline size_t ones_from(uint64_t e, size_t k) {
+  const uint64_t x = ~(e >> k);
+  return x ? size_t(__builtin_ctzll(x)) : 64;
+}
+#endif
+
+// Greedy parse of p[0, n) into items: a literal run (bit 31 clear: its length) or a match
+// (bit 31 set, length in bits 0-8, distance in bits 9-24), counting symbols. The rule at
+// each position: take the longer of the two candidate matches (the nearer on ties) when
+// it has at least kMinMatch bytes, else a literal. The SIMD path applies the same rule 64
+// positions at a time, so every build gives the same stream. Returns the end of items.
+uint32_t* greedy_parse(const uint8_t* __restrict p, const size_t n, const size_t d1, const size_t d2, const bool simd,
+                       uint32_t* __restrict out, Counts& __restrict counts) {
+  size_t run_start = 0;
+  const uint16_t sym1 = distance_code(d1).symbol, sym2 = distance_code(d2 ? d2 : d1).symbol;
+  const auto flush_literals = [&](size_t end) {
+    if (end <= run_start) return;
+    // Four bytes a step, past-the-run ones counted in slot 256: runs are mostly short,
+    // and a loop tail would mispredict.
+    const uint8_t* last = p + end - 1;
+    for (const uint8_t* q = p + run_start; q <= last; q += 4) {
+      ++counts.literal[0][*q];
+      ++counts.literal[1][q + 1 <= last ? q[1] : 256];
+      ++counts.literal[2][q + 2 <= last ? q[2] : 256];
+      ++counts.literal[3][q + 3 <= last ? q[3] : 256];
     }
-    flush_literals(n);
-    for (int s = 0; s < 256; ++s)
-      litlen_freq[s] = literal_freq_[0][s] + literal_freq_[1][s] + literal_freq_[2][s] + literal_freq_[3][s];
-    ++litlen_freq[kEndOfBlock];
-  }
-
- private:
-  std::vector<uint32_t> items_;
-  uint32_t* next_ = nullptr;
-  uint32_t literal_freq_[4][257];  // four tables: repeated bytes do not wait on each other
-  const uint8_t* p_ = nullptr;
-  size_t n_ = 0, d1_ = 0, d2_ = 0, run_start_ = 0;
-  uint16_t sym1_ = 0, sym2_ = 0;
-
-  // The scalar rule at position i; returns the next position.
-  inline size_t decide(size_t i) {
-    const size_t max = std::min(kMaxMatch, n_ - i);
-    const size_t len1 = i >= d1_ ? match_length(p_ + i, p_ + i - d1_, max) : 0;
-    const size_t len2 = d2_ && i >= d2_ ? match_length(p_ + i, p_ + i - d2_, max) : 0;
-    return take(i, len1, len2);
-  }
-
-  inline size_t take(size_t i, size_t len1, size_t len2) {
+    *out++ = uint32_t(end - run_start);
+    run_start = end;
+  };
+  // The rule, given both candidates' lengths at i; returns the next position.
+  const auto take = [&](size_t i, size_t len1, size_t len2) -> size_t {
     const bool far = len2 > len1;
     const size_t len = far ? len2 : len1;
     if (len < kMinMatch) return i + 1;  // stays in the literal run
     flush_literals(i);
-    *next_++ = 0x80000000u | uint32_t(len) | uint32_t(far ? d2_ : d1_) << 9;
-    ++litlen_freq[kLengths.of[len].symbol];
-    ++dist_freq[far ? sym2_ : sym1_];
-    run_start_ = i + len;
+    *out++ = 0x80000000u | uint32_t(len) | uint32_t(far ? d2 : d1) << 9;
+    ++counts.length[len];
+    ++counts.dist[far ? sym2 : sym1];
+    run_start = i + len;
     return i + len;
-  }
-
+  };
+  size_t i = 0;
+  [[maybe_unused]] const size_t simd_from = std::max(d1, d2);
+  while (i < n) {
 #if defined(__AVX2__)
-  // Bit k: byte a[k] equals byte b[k], k < 64.
-  static inline uint64_t equal_mask(const uint8_t* a, const uint8_t* b) {
-#if defined(__AVX512BW__)
-    return _mm512_cmpeq_epi8_mask(_mm512_loadu_si512(a), _mm512_loadu_si512(b));
-#else
-    const __m256i lo = _mm256_cmpeq_epi8(_mm256_loadu_si256((const __m256i*)a), _mm256_loadu_si256((const __m256i*)b));
-    const __m256i hi = _mm256_cmpeq_epi8(_mm256_loadu_si256((const __m256i*)(a + 32)),
-                                         _mm256_loadu_si256((const __m256i*)(b + 32)));
-    return uint64_t(uint32_t(_mm256_movemask_epi8(lo))) | uint64_t(uint32_t(_mm256_movemask_epi8(hi))) << 32;
-#endif
-  }
-  // Length of the run of set bits of e from bit k; 64 - k means it reaches the window end.
-  static inline size_t ones_from(uint64_t e, size_t k) {
-    const uint64_t x = ~(e >> k);
-    return x ? size_t(__builtin_ctzll(x)) : 64;
-  }
-
-  // Decides the positions of the window [b, b + 64) that its masks settle (those below
-  // b + 62, where a 3-byte match is visible); returns the first position left.
-  size_t scan_window(size_t b) {
-    const uint8_t* a = p_ + b;
-    const uint64_t e1 = equal_mask(a, a - d1_);
-    const uint64_t e2 = d2_ ? equal_mask(a, a - d2_) : 0;
-    const uint64_t starts = ((e1 & (e1 >> 1) & (e1 >> 2)) | (e2 & (e2 >> 1) & (e2 >> 2))) & ((uint64_t(1) << 62) - 1);
-    size_t k = 0;
-    while (k < 62) {
-      const uint64_t s = starts & (~uint64_t(0) << k);
-      if (!s) return b + 62;
-      k = __builtin_ctzll(s);
-      const size_t i = b + k, max = std::min(kMaxMatch, n_ - i);
-      size_t len1 = ones_from(e1, k), len2 = ones_from(e2, k);
-      // A run to the window's end goes on past it: extend from there.
-      if (len1 == 64 - k) len1 += match_length(a + 64, a + 64 - d1_, max - len1);
-      if (len2 == 64 - k && d2_) len2 += match_length(a + 64, a + 64 - d2_, max - len2);
-      k = take(i, std::min(len1, max), std::min(len2, max)) - b;
+    if (simd && i >= simd_from && i + 64 <= n) {
+      // The window [i, i + 64): its masks settle every position below i + 62 (where a
+      // 3-byte match is still visible).
+      const uint8_t* a = p + i;
+      const uint64_t e1 = equal_mask(a, a - d1);
+      const uint64_t e2 = d2 ? equal_mask(a, a - d2) : 0;
+      const uint64_t starts = ((e1 & (e1 >> 1) & (e1 >> 2)) | (e2 & (e2 >> 1) & (e2 >> 2))) & ((uint64_t(1) << 62) - 1);
+      size_t k = 0;
+      for (;;) {
+        const uint64_t s = starts & (~uint64_t(0) << k);
+        if (!s) {
+          k = 62;
+          break;
+        }
+        k = __builtin_ctzll(s);
+        const size_t at = i + k, max = std::min(kMaxMatch, n - at);
+        size_t len1 = ones_from(e1, k), len2 = ones_from(e2, k);
+        // A run to the window's end goes on past it: extend from there.
+        if (len1 == 64 - k) len1 += match_length(a + 64, a + 64 - d1, max - len1);
+        if (len2 == 64 - k && d2) len2 += match_length(a + 64, a + 64 - d2, max - len2);
+        k = take(at, std::min(len1, max), std::min(len2, max)) - i;
+        if (k >= 62) break;
+      }
+      i += k;
+      continue;
     }
-    return b + k;
-  }
 #endif
+    const size_t max = std::min(kMaxMatch, n - i);
+    const size_t len1 = i >= d1 ? match_length(p + i, p + i - d1, max) : 0;
+    const size_t len2 = d2 && i >= d2 ? match_length(p + i, p + i - d2, max) : 0;
+    i = take(i, len1, len2);
+  }
+  flush_literals(n);
+  return out;
+}
 
-  void flush_literals(size_t end) {
-    if (end <= run_start_) return;
-    // Four bytes a step, past-the-run ones counted in slot 256: runs are mostly short,
-    // and a loop tail would mispredict.
-    const uint8_t* last = p_ + end - 1;
-    for (size_t k = run_start_; k < end; k += 4) {
-      const uint8_t* q = p_ + k;
-      ++literal_freq_[0][*q];
-      ++literal_freq_[1][q + 1 <= last ? q[1] : 256];
-      ++literal_freq_[2][q + 2 <= last ? q[2] : 256];
-      ++literal_freq_[3][q + 3 <= last ? q[3] : 256];
-    }
-    *next_++ = uint32_t(end - run_start_);
-    run_start_ = end;
+// Per-thread scratch: the items of a parse and its counts.
+struct Parse {
+  std::vector<uint32_t> items;
+  uint32_t* end = nullptr;
+  Counts counts;
+  uint32_t litlen_freq[kLitLenSymbols];
+  uint32_t dist_freq[kDistSymbols];
+
+  const uint32_t* begin() const { return items.data(); }
+
+  void run(const uint8_t* p, size_t n, size_t d1, size_t d2, bool simd) {
+    if (items.size() < n + 1) items.resize(n + 1);  // at most one item per byte
+    std::memset(&counts, 0, sizeof counts);
+    end = greedy_parse(p, n, d1, d2, simd, items.data(), counts);
+    for (int s = 0; s < 256; ++s)
+      litlen_freq[s] = counts.literal[0][s] + counts.literal[1][s] + counts.literal[2][s] + counts.literal[3][s];
+    std::fill(litlen_freq + 256, litlen_freq + kLitLenSymbols, 0);
+    for (size_t len = kMinMatch; len <= kMaxMatch; ++len) litlen_freq[kLengths.of[len].symbol] += counts.length[len];
+    ++litlen_freq[kEndOfBlock];
+    std::copy(std::begin(counts.dist), std::end(counts.dist), dist_freq);
   }
 };
 
@@ -447,6 +456,13 @@ size_t encode(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes,
   uint32_t lit_entry[257];  // code | length << 16; 256: nothing (past a literal run)
   for (int s = 0; s < 256; ++s) lit_entry[s] = lit.codes[s] | uint32_t(lit.lengths[s]) << 16;
   lit_entry[256] = 0;
+  uint32_t len_entry[kMaxMatch + 1];  // a length's code with its extra bits appended
+  uint8_t len_bits[kMaxMatch + 1];
+  for (size_t len = kMinMatch; len <= kMaxMatch; ++len) {
+    const Coded& lc = kLengths.of[len];
+    len_entry[len] = lit.codes[lc.symbol] | uint32_t(lc.extra) << lit.lengths[lc.symbol];
+    len_bits[len] = uint8_t(lit.lengths[lc.symbol] + lc.extra_bits);
+  }
   const Coded dc1 = distance_code(d1), dc2 = distance_code(d2 ? d2 : d1);
   // A whole match (<= 48 bits) per flush; distance codes with their extra bits premade.
   const uint64_t dist1 = dist.codes[dc1.symbol] | uint64_t(dc1.extra) << dist.lengths[dc1.symbol];
@@ -454,7 +470,8 @@ size_t encode(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes,
   const uint64_t dist2 = dist.codes[dc2.symbol] | uint64_t(dc2.extra) << dist.lengths[dc2.symbol];
   const int dist2_bits = dist.lengths[dc2.symbol] + dc2.extra_bits;
   size_t i = 0;
-  for (const uint32_t item : parse) {
+  for (const uint32_t* it = parse.begin(); it != parse.end; ++it) {
+    const uint32_t item = *it;
     if (!(item & 0x80000000u)) {
       const uint8_t* q = in + i;
       const uint8_t* last = q + item - 1;
@@ -469,13 +486,8 @@ size_t encode(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes,
       i += item;
     } else {
       const size_t len = item & 0x1ff, d = (item >> 9) & 0xffff;
-      const Coded& lc = kLengths.of[len];
-      const int code_bits = lit.lengths[lc.symbol];
-      w.add(lit.codes[lc.symbol] | uint64_t(lc.extra) << code_bits, code_bits + lc.extra_bits);
-      if (d == d1)
-        w.add(dist1, dist1_bits);
-      else
-        w.add(dist2, dist2_bits);
+      const bool near = d == d1;
+      w.add(len_entry[len] | (near ? dist1 : dist2) << len_bits[len], len_bits[len] + (near ? dist1_bits : dist2_bits));
       w.flush();
       i += len;
     }
