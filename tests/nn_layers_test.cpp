@@ -425,6 +425,28 @@ TEST(NnLayers, GRUNamesFollowPyTorch) {
 }
 
 // The float instantiation (what trains) agrees with the double one on the same numbers.
+TEST(NnLayers, Conv2dGradientsDoNotDependOnTheThreadCount) {
+  const Conv2dShape shape{16, 8, 4, 2, 14, 18};
+  Random rng(22);
+  std::vector<float> x(5 * shape.in_size()), dy(5 * shape.out_size());
+  for (float& v : x) v = float(rng.uniform(-1, 1));
+  for (float& v : dy) v = float(rng.uniform(-1, 1));
+  std::vector<std::vector<float>> grads;
+  for (int t : {1, 2}) {
+    set_threads(t);
+    Conv2d<float> conv("c", shape, true);
+    Random w(23);
+    for (float& v : conv.weight.value) v = float(w.uniform(-0.3, 0.3));
+    std::vector<float> y(dy.size()), dx(x.size(), 0.f);
+    conv.forward(x.data(), y.data(), 5);
+    conv.backward(x.data(), y.data(), dy.data(), dx.data(), 5);
+    grads.push_back(conv.weight.grad);
+    grads.push_back(dx);
+  }
+  EXPECT_EQ(grads[0], grads[2]);
+  EXPECT_EQ(grads[1], grads[3]);
+}
+
 TEST(NnLayers, Conv2dChoosesItsBlocking) {
   EXPECT_FALSE(Conv2d<float>("conv1", {3, 128, 8, 4, 168, 300}, true).by_kernel_row());
   EXPECT_TRUE(Conv2d<float>("conv2", {128, 64, 4, 2, 41, 74}, true).by_kernel_row());

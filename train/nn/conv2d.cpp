@@ -120,8 +120,7 @@ std::vector<typename Conv2d<T>::Scratch>& Conv2d<T>::scratch(int workers, bool b
     if (backward) {
       s.dcol.resize(col);
       s.grad.resize(shape_.out_size());
-      s.dweight.assign(packed_.size(), T(0));
-      s.dbias.assign(shape_.out_channels, T(0));
+      s.dweight.resize(packed_.size());
     }
   }
   return scratch_;
@@ -152,9 +151,11 @@ void Conv2d<T>::forward(const T* in, T* out, int batch) {
   if (batch >= workers) {  // whole samples per thread
 #pragma omp parallel num_threads(workers) if (workers > 1)
     {
-      const int t = omp_get_thread_num();  // the team may be smaller when nested
-      const auto [b0, b1] = partition(batch, omp_get_num_threads(), t);
-      for (int b = b0; b < b1; ++b) forward_rows(in + b * is, out + b * os, sc[t], 0, P);
+      const int t = omp_get_thread_num();
+      // Samples are independent: hand them out as threads come free (a thread the OS
+      // descheduled does not hold the others up).
+#pragma omp for schedule(dynamic, 1)
+      for (int b = 0; b < batch; ++b) forward_rows(in + b * is, out + b * os, sc[t], 0, P);
     }
   } else {  // fewer samples than threads (small inference batches): split the positions
     for (int b = 0; b < batch; ++b) {
@@ -169,21 +170,24 @@ void Conv2d<T>::forward(const T* in, T* out, int batch) {
 }
 
 template <class T>
-void Conv2d<T>::backward_sample(const T* in, const T* out, const T* dout, T* din, Scratch& s) const {
+void Conv2d<T>::backward_sample(const T* in, const T* out, const T* dout, T* din, Scratch& s, T* dweight,
+                                T* dbias) const {
   const int P = shape_.positions(), Co = shape_.out_channels, run = shape_.kernel * shape_.in_channels;
   const size_t n = shape_.out_size();
   T* g = s.grad.data();  // dL/d(pre-activation) [P, Co]
   if (relu_) ReLU::mask(out, dout, g, n);
   else std::copy(dout, dout + n, g);
+  std::fill(dbias, dbias + Co, T(0));
   for (int p = 0; p < P; ++p)
-    for (int co = 0; co < Co; ++co) s.dbias[co] += g[static_cast<size_t>(p) * Co + co];
+    for (int co = 0; co < Co; ++co) dbias[co] += g[static_cast<size_t>(p) * Co + co];
+  std::fill(dweight, dweight + packed_.size(), T(0));
   for (const Block& blk : blocks(0, P)) {
     const int rows = blk.p1 - blk.p0, width = (blk.kh1 - blk.kh0) * run;
     const T* gq = g + static_cast<size_t>(blk.p0) * Co;
     const size_t k0 = static_cast<size_t>(blk.kh0) * run;  // first patch column of this block
     gather(in, s.col.data(), blk);
     // dWp^T [Co, K] += g^T col (this orientation runs faster than col^T g for these shapes).
-    gemm(true, false, Co, width, rows, gq, Co, s.col.data(), width, s.dweight.data() + k0, shape_.patch(), true);
+    gemm(true, false, Co, width, rows, gq, Co, s.col.data(), width, dweight + k0, shape_.patch(), true);
     if (din) {
       gemm(false, true, rows, width, Co, gq, Co, packed_.data() + k0 * Co, Co, s.dcol.data(), width, false);  // dcol = g Wp^T
       scatter_add(s.dcol.data(), din, blk);
@@ -195,29 +199,43 @@ template <class T>
 void Conv2d<T>::backward(const T* in, const T* out, const T* dout, T* din, int batch) {
   const int workers = std::max(1, std::min(threads(), batch));
   auto& sc = scratch(workers, true);
-  const size_t is = shape_.in_size(), os = shape_.out_size();
+  const size_t is = shape_.in_size(), os = shape_.out_size(), nw = packed_.size();
+  const int Co = shape_.out_channels;
+  // Each sample's weight gradient has its own buffer and they are summed in sample order,
+  // so samples can go to whichever thread is free and the result still does not depend on
+  // the schedule (nor on the thread count).
+  sample_dweight_.resize(static_cast<size_t>(batch) * nw);
+  sample_dbias_.resize(static_cast<size_t>(batch) * Co);
+  auto one = [&](int b, Scratch& s) {
+    backward_sample(in + b * is, out + b * os, dout + b * os, din ? din + b * is : nullptr, s,
+                    sample_dweight_.data() + b * nw, sample_dbias_.data() + b * Co);
+  };
   if (workers == 1) {
-    for (int b = 0; b < batch; ++b) backward_sample(in + b * is, out + b * os, dout + b * os, din ? din + b * is : nullptr, sc[0]);
+    for (int b = 0; b < batch; ++b) one(b, sc[0]);
   } else {
 #pragma omp parallel num_threads(workers)
     {
       const int t = omp_get_thread_num();
-      const auto [b0, b1] = partition(batch, omp_get_num_threads(), t);
-      for (int b = b0; b < b1; ++b) backward_sample(in + b * is, out + b * os, dout + b * os, din ? din + b * is : nullptr, sc[t]);
+#pragma omp for schedule(dynamic, 1)
+      for (int b = 0; b < batch; ++b) one(b, sc[t]);
     }
   }
-  // Reduce in thread order, unpacking dWp^T [Co, (kh, kw, c)] into PyTorch's [Co, C, k, k].
-  const int C = shape_.in_channels, Co = shape_.out_channels, k = shape_.kernel;
-  for (int t = 0; t < workers; ++t) {
-    const Scratch& s = sc[t];
-    for (int co = 0; co < Co; ++co) {
-      bias.grad[co] += s.dbias[co];
-      for (int c = 0; c < C; ++c)
-        for (int kh = 0; kh < k; ++kh)
-          for (int kw = 0; kw < k; ++kw)
-            weight.grad[((static_cast<size_t>(co) * C + c) * k + kh) * k + kw] +=
-                s.dweight[static_cast<size_t>(co) * shape_.patch() + (kh * k + kw) * C + c];
-    }
+  // Sum over samples (in order) per element, then unpack dWp^T [Co, (kh, kw, c)] into
+  // PyTorch's [Co, C, k, k].
+  const int C = shape_.in_channels, k = shape_.kernel, K = shape_.patch();
+  T* total = sc[0].dweight.data();
+#pragma omp parallel for schedule(static) num_threads(workers) if (workers > 1 && nw * batch > (1u << 16))
+  for (long e = 0; e < static_cast<long>(nw); ++e) {
+    T sum = sample_dweight_[e];
+    for (int b = 1; b < batch; ++b) sum += sample_dweight_[b * nw + e];
+    total[e] = sum;
+  }
+  for (int co = 0; co < Co; ++co) {
+    for (int b = 0; b < batch; ++b) bias.grad[co] += sample_dbias_[static_cast<size_t>(b) * Co + co];
+    for (int c = 0; c < C; ++c)
+      for (int kh = 0; kh < k; ++kh)
+        for (int kw = 0; kw < k; ++kw)
+          weight.grad[((static_cast<size_t>(co) * C + c) * k + kh) * k + kw] += total[static_cast<size_t>(co) * K + (kh * k + kw) * C + c];
   }
 }
 

@@ -53,7 +53,7 @@ class Conv2d {
 
  private:
   struct Scratch {
-    std::vector<T> col, dcol, grad, dweight, dbias;
+    std::vector<T> col, dcol, grad, dweight;  // dweight: the summed [Co, K] (thread 0's)
   };
   void pack_weight();
   // A block of the im2col matrix: positions p0..p1, kernel rows kh0..kh1 (all kw, c).
@@ -64,7 +64,8 @@ class Conv2d {
   void gather(const T* in, T* col, const Block& b) const;        // in -> col [p1-p0, (kh1-kh0)*k*C]
   void scatter_add(const T* col, T* in, const Block& b) const;   // in += col, the reverse
   void forward_rows(const T* in, T* out, Scratch& s, int p0, int p1) const;  // positions p0..p1
-  void backward_sample(const T* in, const T* out, const T* dout, T* din, Scratch& s) const;
+  // One sample's backward; its weight and bias gradients go to (overwrite) dweight, dbias.
+  void backward_sample(const T* in, const T* out, const T* dout, T* din, Scratch& s, T* dweight, T* dbias) const;
   std::vector<Scratch>& scratch(int workers, bool backward);
 
   Conv2dShape shape_;
@@ -73,6 +74,7 @@ class Conv2d {
   bool by_kernel_row_ = false;  // blocks of one kernel row (wide rows) or of whole patches
   std::vector<T> packed_;  // Wp [K, Co]
   std::vector<Scratch> scratch_;
+  std::vector<T> sample_dweight_, sample_dbias_;  // per sample: [B, Co, K], [B, Co]
 };
 
 }  // namespace raygate::train::nn
