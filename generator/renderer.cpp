@@ -15,6 +15,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <stdexcept>
+#include <string>
 
 #if defined(__AVX512F__) && defined(__AVX512BW__)
 // GCC 12 warns inside its own AVX-512 headers (their "undefined" registers).
@@ -518,7 +520,8 @@ struct Renderer::Impl {
     int n = 0;
     for (int slot = 0; slot < kObjectsPerEpisode; ++slot) {
       const Placement& p = e.objects[slot];
-      if (p.object_id < 0 || p.object_id >= static_cast<int>(sprites.size())) continue;
+      if (p.object_id < 0 || p.object_id >= static_cast<int>(sprites.size()))
+        throw std::invalid_argument("render: object id " + std::to_string(p.object_id) + " is not in the catalog");
       const Sprite& sp = *sprites[p.object_id];
       const double dx = p.x - pose.x, dy = p.y - pose.y;
       const double depth = dx * dir_x + dy * dir_y, side = dx * right_x + dy * right_y;

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <map>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -138,7 +139,7 @@ TEST(Renderer, PlainAndVectorKernelsGiveTheSameBytes) {
   }
 }
 
-// Each object alone, straight ahead at the easy mode's middle distance (128 units).
+// Each object alone, straight ahead at `distance` (easy mode's middle object is at 128).
 std::vector<std::vector<uint8_t>> lone_masks(const EnvConfig& c, double distance) {
   const Renderer r(c);
   const Frame empty = render(r, empty_scene(), kPose);
@@ -149,23 +150,31 @@ std::vector<std::vector<uint8_t>> lone_masks(const EnvConfig& c, double distance
 }
 
 TEST(Renderer, OnScreenSizesFollowTheCatalogSizeOrder) {
+  // At 90 units (300 x 168) the pixel counts come close to the original's own numbers; the
+  // order must hold at other distances and sizes too.
   const auto& objects = Catalog::standard().objects();
-  for (auto [w, h] : {std::pair{300, 168}, std::pair{600, 336}}) {
+  for (auto [w, h, distance] : {std::tuple{300, 168, 90.0}, std::tuple{300, 168, 128.0}, std::tuple{600, 336, 128.0}}) {
     EnvConfig c;
     c.width = w;
     c.height = h;
-    const auto masks = lone_masks(c, 128);
+    const auto masks = lone_masks(c, distance);
     std::vector<int> pixels;
     for (size_t i = 0; i < objects.size(); ++i) {
       pixels.push_back(count(masks[i]));
       EXPECT_GT(pixels.back(), 0) << objects[i].name << " is not drawn";
-      if (w == 300) std::printf("  %-20s original %5.0f  ours %5d px\n", objects[i].name.c_str(), objects[i].size, pixels.back());
+    }
+    if (w == 300 && distance == 90.0) {
+      for (size_t i = 0; i < objects.size(); ++i) {
+        std::printf("  %-20s original %5.0f  ours %5d px\n", objects[i].name.c_str(), objects[i].size, pixels[i]);
+        EXPECT_NEAR(pixels[i], objects[i].size, 0.15 * objects[i].size) << objects[i].name;
+      }
     }
     for (size_t i = 0; i < objects.size(); ++i) {
       for (size_t j = 0; j < objects.size(); ++j) {
         if (objects[i].size > objects[j].size + kSizeThreshold) {
           EXPECT_GT(pixels[i], pixels[j]) << objects[i].name << " (" << objects[i].size << ") must look larger than "
-                                          << objects[j].name << " (" << objects[j].size << ") at " << w << "x" << h;
+                                          << objects[j].name << " (" << objects[j].size << ") at " << w << "x" << h
+                                          << ", distance " << distance;
         }
       }
     }
