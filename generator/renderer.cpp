@@ -310,8 +310,7 @@ inline int32_t fixed(double v, int frac) {
   const double s = std::min(std::max(v * (1 << frac), -2.0e9), 2.0e9);
   return static_cast<int32_t>(s + std::copysign(0.5, s));
 }
-// Round to nearest (ties to even, as the AVX-512 conversion does) for values known in range.
-inline int32_t to_fixed(double v, int frac) { return static_cast<int32_t>(std::nearbyint(v * (1 << frac))); }
+
 
 }  // namespace
 
@@ -403,11 +402,12 @@ struct Renderer::Impl {
       const double scale = focal / t, step = t * inv_focal;  // step: wall units per row
       f.top[x] = first_row_at_or_below(centre_y - (wall_h - eye) * scale, H);
       f.bottom[x] = first_row_at_or_below(centre_y + eye * scale, H);
-      f.dv[x] = to_fixed(step, kWallFrac);
-      f.v0[x] = to_fixed((0.5 - centre_y) * step + wall_h - eye, kWallFrac);
-      f.mortar_threshold[x] = to_fixed(std::min(std::max(0.9 * step, textures::kMortar), kMortarCap), kWallFrac);
+      f.dv[x] = fixed(step, kWallFrac);
+      f.v0[x] = fixed((0.5 - centre_y) * step + wall_h - eye, kWallFrac);
+      f.mortar_threshold[x] = fixed(std::min(std::max(0.9 * step, textures::kMortar), kMortarCap), kWallFrac);
       const double mortar_width = std::max(0.9 * std::min(step / perp, 8.0), textures::kMortar);
-      const int level = level_at[std::min(static_cast<int>(t * kLevelSteps), static_cast<int>(level_at.size()) - 1)];
+      // In double before converting: a pose far outside the room must not overflow the index.
+      const int level = level_at[static_cast<int>(std::min(t * kLevelSteps, double(level_at.size() - 1)))];
       const uint32_t* table = &wall_table[(side * textures::kLightLevels + level) * textures::kWallEntries];
       for (int course = 0; course < 4; ++course) {
         const double uu = u + (course & 1) * (textures::kBrickWidth / 2);
@@ -441,7 +441,7 @@ struct Renderer::Impl {
     const __m512d eight = _mm512_set1_pd(8.0), levels_per_unit = _mm512_set1_pd(kLevelSteps);
     const __m512d brick_w = _mm512_set1_pd(textures::kBrickWidth), inv_brick = _mm512_set1_pd(1.0 / textures::kBrickWidth);
     const __m512d half_brick = _mm512_set1_pd(textures::kBrickWidth / 2);
-    const __m256i last_level = _mm256_set1_epi32(static_cast<int>(level_at32.size()) - 1);
+    const __m512d last_level = _mm512_set1_pd(static_cast<double>(level_at32.size() - 1));
     const __m256i entries = _mm256_set1_epi32(textures::kWallEntries), levels = _mm256_set1_epi32(textures::kLightLevels);
     const __m256i one = _mm256_set1_epi32(1), two = _mm256_set1_epi32(2), three = _mm256_set1_epi32(3);
     const __m256i four = _mm256_set1_epi32(4);
@@ -480,7 +480,8 @@ struct Renderer::Impl {
       const __m512d mortar_width =
           _mm512_max_pd(_mm512_mul_pd(nine, _mm512_min_pd(_mm512_div_pd(step, perp), eight)), mortar_min);
       // Palette row: (side * levels + level) * entries.
-      const __m256i level_index = _mm256_min_epi32(_mm512_cvttpd_epi32(_mm512_mul_pd(t, levels_per_unit)), last_level);
+      // Clamped in double before converting: a pose far outside the room must not overflow.
+      const __m256i level_index = _mm512_cvttpd_epi32(_mm512_min_pd(_mm512_mul_pd(t, levels_per_unit), last_level));
       const __m256i level = _mm256_i32gather_epi32(level_table, level_index, 4);
       const __m256i side = _mm256_mask_blend_epi32(x_wall, one, _mm256_setzero_si256());
       const __m256i base = _mm256_mullo_epi32(_mm256_add_epi32(_mm256_mullo_epi32(side, levels), level), entries);
@@ -525,7 +526,7 @@ struct Renderer::Impl {
       const Sprite& sp = *sprites[p.object_id];
       const double dx = p.x - pose.x, dy = p.y - pose.y;
       const double depth = dx * dir_x + dy * dir_y, side = dx * right_x + dy * right_y;
-      if (depth < kNear) continue;
+      if (!(depth >= kNear) || !std::isfinite(side) || !std::isfinite(depth)) continue;  // behind, or not a place
       const double scale = focal / depth;
       const double cx = 0.5 * W + side * scale, half = 0.5 * sp.width * scale;
       const double left = cx - half, right = cx + half;
@@ -573,6 +574,8 @@ struct Renderer::Impl {
   }
 
   void render(const Episode& e, const Pose& pose, uint8_t* rgb) const {
+    if (!std::isfinite(pose.x) || !std::isfinite(pose.y) || !std::isfinite(pose.heading))
+      throw std::invalid_argument("render: the pose is not finite");
     Scratch& f = scratch(Wp);
     columns(pose, f);
     SpriteDraw draws[kObjectsPerEpisode];

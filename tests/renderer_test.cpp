@@ -326,6 +326,24 @@ TEST(Renderer, WallsHideObjectsBehindThemAndNearObjectsHideFarOnes) {
   }
 }
 
+TEST(Renderer, OddPosesDrawSomethingAndBadOnesAreRefused) {
+  const EnvConfig c;
+  const Renderer r(c);
+  const Episode e = make_episode(c, Mode::Hard, Split::Train, episode_seed(SeedStream::Train, 6, 0));
+  // On a wall, in a corner, far outside the room: no crash, every byte written.
+  for (const Pose& p : {Pose{0, 0, 0.3}, Pose{c.room_size, 100, kPi}, Pose{-1e7, 5e6, 1.0}, Pose{192, 192, 1e6}}) {
+    Frame a(r.frame_bytes(), 0x00), b(r.frame_bytes(), 0xFF);
+    r.render(e, p, a.data());
+    r.render(e, p, b.data());
+    EXPECT_EQ(a, b) << p.x << " " << p.y;
+  }
+  Frame f(r.frame_bytes());
+  EXPECT_THROW(r.render(e, Pose{std::nan(""), 10, 0}, f.data()), std::invalid_argument);
+  Episode bad = e;
+  bad.objects[1].object_id = 99;
+  EXPECT_THROW(r.render(bad, e.start, f.data()), std::invalid_argument);
+}
+
 TEST(Renderer, TurningChangesTheFrame) {
   const EnvConfig c;
   const Renderer r(c);
