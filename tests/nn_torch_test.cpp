@@ -102,8 +102,9 @@ void compare_with_torch(ModelKind kind) {
   model.forward(frames.data(), instructions);
   for (int i = 0; i < B * 3; ++i) EXPECT_NEAR(model.probabilities()[i], torch.at("probabilities").data[i], 2e-6) << i;
   for (int i = 0; i < B * 3; ++i) EXPECT_NEAR(model.logits()[i], torch.at("logits").data[i], 2e-5) << i;
-  if (kind == ModelKind::gated_attention)
+  if (kind == ModelKind::gated_attention) {
     for (int i = 0; i < B * 64; ++i) EXPECT_NEAR(model.attention()[i], torch.at("attention").data[i], 1e-6) << i;
+  }
   const double loss = model.backward(actions.data(), LossKind::huber);
   EXPECT_NEAR(loss, torch.at("loss").data[0], 1e-7);
 
