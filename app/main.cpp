@@ -2,6 +2,7 @@
 // file and reports failures by throwing: main prints one line and exits non-zero.
 #include <cstdio>
 #include <exception>
+#include <limits>
 #include <map>
 
 #include "app/command.hpp"
@@ -12,6 +13,39 @@ std::map<std::string, CommandSetup>& registry() {
   static std::map<std::string, CommandSetup> commands;  // sorted: stable --help order
   return commands;
 }
+
+// CLI11 reports PositiveNumber/NonNegativeNumber failures with std::to_string of the
+// bounds ("--batch: Value 0 not in range 0.000000 to 179769313486...000000"); say instead
+// what the flag takes, in the words the commands use for their own checks.
+std::string range_message(CLI::App& app, const std::string& msg) {
+  const std::string bounds = " not in range 0.000000 to " + std::to_string(std::numeric_limits<double>::max());
+  const size_t colon = msg.find(": Value "), at = msg.find(bounds);
+  if (colon == std::string::npos || at == std::string::npos || at < colon) return msg;
+  const std::string flag = msg.substr(0, colon), value = msg.substr(colon + 8, at - colon - 8);
+  bool positive = false;
+  std::vector<CLI::App*> apps{&app};
+  for (size_t i = 0; i < apps.size(); ++i) {  // the parsed subcommands, nested ones too
+    for (CLI::App* sub : apps[i]->get_subcommands()) apps.push_back(sub);
+    if (CLI::Option* opt = apps[i]->get_option_no_throw(flag)) {
+      try {  // CLI11 gives these validators a description, not a name
+        for (int k = 0;; ++k)
+          if (opt->get_validator(k)->get_description() == "POSITIVE") positive = true;
+      } catch (const CLI::OptionNotFound&) {
+      }
+    }
+  }
+  return flag + " must be " + (positive ? "a positive number" : "zero or a positive number") + ", got " + value;
+}
+
+// One line for every parse error. An unknown argument is named even when CLI11 first
+// noticed a missing required flag or subcommand.
+std::string parse_error_message(CLI::App& root, const CLI::ParseError& e) {
+  const std::vector<std::string> extra = root.remaining(true);
+  if (!extra.empty() && dynamic_cast<const CLI::RequiredError*>(&e))
+    return "unexpected argument '" + extra.front() + "' (see --help)";
+  return range_message(root, e.what());
+}
+
 }  // namespace
 
 int register_command(const std::string& name, CommandSetup setup) {
@@ -37,8 +71,15 @@ int main(int argc, char** argv) {
   for (auto& [name, setup] : raygate::app::registry()) setup(root);
   try {
     root.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return root.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return root.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return root.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "raygate: error: %s\n", raygate::app::parse_error_message(root, e).c_str());
+    return e.get_exit_code() ? e.get_exit_code() : 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "raygate: error: %s\n", e.what());
     return 1;
