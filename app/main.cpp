@@ -1,5 +1,7 @@
 // raygate: the command line. Parsing and dispatch only; each subcommand lives in its own
 // file and reports failures by throwing: main prints one line and exits non-zero.
+#include <hdf5.h>
+
 #include <cstdio>
 #include <exception>
 #include <limits>
@@ -64,6 +66,12 @@ CLI::App& bench_command(CLI::App& root) {
 }  // namespace raygate::app
 
 int main(int argc, char** argv) {
+  // No HDF5 library teardown at exit: after a write failed (disk full, file size limit),
+  // HDF5 1.10's H5Fclose fails and leaves the file's id behind, and its atexit teardown
+  // then closes it again and crashes (SIGSEGV after the one-line error). Every file is
+  // closed explicitly before exit, so the teardown has nothing else to do. Must come
+  // before any HDF5 call.
+  H5dont_atexit();
   CLI::App root{"raygate: oracle demonstrations, imitation learning and evaluation for "
                 "language-grounded navigation (Chaplot et al., AAAI 2018) in a raycaster world"};
   root.set_version_flag("--version", std::string("raygate ") + RAYGATE_VERSION);
