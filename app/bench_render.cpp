@@ -15,7 +15,7 @@ void add_bench_render(CLI::App& root) {
   auto json = std::make_shared<bool>(false);
   cmd->add_option("--frames", o->frames, "Frames to render (and memsets to run); default: run for --seconds")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--seconds", o->seconds, "Timed rendering time when --frames is not given")
+  cmd->add_option("--seconds", o->seconds, "Rendering time to measure, in CPU seconds of the thread, when --frames is not given")
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--threads", o->threads, "Also measure this many threads rendering at once (1: single thread only)")
       ->capture_default_str()->check(CLI::Range(1, 1024));
