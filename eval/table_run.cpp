@@ -134,7 +134,8 @@ TableResult run_table(const TableRunOptions& options) {
           grid.emplace_back(algo, model, mode);
 
   for (size_t k = 0; k < grid.size(); ++k) {
-    const auto& [algo, model, mode] = grid[k];
+    // Plain copies: lambdas below capture them (structured bindings cannot be captured in C++17).
+    const std::string algo = std::get<0>(grid[k]), model = std::get<1>(grid[k]), mode = std::get<2>(grid[k]);
     const std::string name = algo + "-" + model + "-" + mode;
     const fs::path run_dir = fs::path(options.out_dir) / "cells" / name;
     const fs::path result_file = run_dir / "result.json";
