@@ -7,8 +7,31 @@
 #include <tuple>
 
 #include "generator/random.hpp"
+#include "train/model_state.hpp"
 
 namespace raygate::train {
+namespace {
+
+// Token ids index the network's embedding, so a shard must mean by them the words the
+// network means: the same vocabulary (when the shard records one) and every id inside it.
+void check_tokens(const dataset::ShardReader& reader) {
+  const std::vector<std::string>& network = model_vocabulary();
+  const std::vector<std::string>& words = reader.meta().vocabulary;
+  for (size_t i = 0; i < words.size() && i < network.size(); ++i)
+    if (words[i] != network[i])
+      throw dataset::DatasetError(reader.path() + ": token " + std::to_string(i) + " is '" + words[i] +
+                                  "' in this shard but '" + network[i] + "' for the network (another vocabulary)");
+  for (size_t e = 0; e < reader.episodes().size(); ++e)
+    for (const int32_t t : reader.episodes()[e].tokens)
+      if (t < 0 || size_t(t) >= network.size())
+        throw dataset::DatasetError(reader.path() + ": episode " + std::to_string(e) + " has token " +
+                                    std::to_string(t) +
+                                    (t >= 0 && size_t(t) < words.size() ? " ('" + words[size_t(t)] + "')" : "") +
+                                    ", outside the network's vocabulary of " + std::to_string(network.size()) +
+                                    " words");
+}
+
+}  // namespace
 
 TrainingData::TrainingData(const std::vector<std::string>& dirs_or_files) {
   if (dirs_or_files.empty()) throw dataset::DatasetError("no dataset folder given");
@@ -27,6 +50,7 @@ TrainingData::TrainingData(const std::vector<std::string>& dirs_or_files) {
                                     std::to_string(height_) + "x" + std::to_string(width_));
       }
       if (reader.num_steps() > UINT32_MAX) throw dataset::DatasetError(path + ": too many steps in one shard");
+      check_tokens(reader);
       num_states_ += reader.num_steps();
       shards_.push_back(std::move(reader));
     }
