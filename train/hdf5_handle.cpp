@@ -249,7 +249,9 @@ std::vector<T> read_dataset(const File& f, const std::string& name, std::vector<
   std::vector<uint64_t> shape = f.shape_of(name);
   Handle ds(H5Dopen2(f.id(), name.c_str(), H5P_DEFAULT));
   Handle type(H5Dget_type(ds.get()));
-  if (H5Tget_class(type.get()) != want_class) f.fail("dataset '" + name + "' is not " + what);
+  // The exact stored type: HDF5 would convert float64 (or int64) silently on read.
+  if (H5Tget_class(type.get()) != want_class || H5Tget_size(type.get()) != sizeof(T))
+    f.fail("dataset '" + name + "' is not " + what);
   size_t n = 1;
   for (auto d : shape) n *= d;
   std::vector<T> out(n);
@@ -262,11 +264,11 @@ std::vector<T> read_dataset(const File& f, const std::string& name, std::vector<
 }  // namespace
 
 std::vector<float> File::read_float(const std::string& name, std::vector<uint64_t>* shape) const {
-  return read_dataset<float>(*this, name, shape, H5T_FLOAT, H5T_NATIVE_FLOAT, "floating point");
+  return read_dataset<float>(*this, name, shape, H5T_FLOAT, H5T_NATIVE_FLOAT, "float32");
 }
 
 std::vector<int32_t> File::read_int32(const std::string& name, std::vector<uint64_t>* shape) const {
-  return read_dataset<int32_t>(*this, name, shape, H5T_INTEGER, H5T_NATIVE_INT32, "integer");
+  return read_dataset<int32_t>(*this, name, shape, H5T_INTEGER, H5T_NATIVE_INT32, "int32");
 }
 
 std::vector<std::string> File::list(const std::string& group, H5O_type_t type) const {
