@@ -17,14 +17,17 @@ namespace raygate::app {
 struct EnvFlags {
   std::string config_file;
   int width = 0, height = 0;  // 0: the config's
+  // Set by add_env_flags: a flag given on the command line overrides the config, whatever
+  // its value (so an explicit --width 0 is refused by validate(), not ignored).
+  const CLI::Option *width_flag = nullptr, *height_flag = nullptr;
 };
 
 inline void add_env_flags(CLI::App& cmd, EnvFlags& f) {
   cmd.add_option("--config", f.config_file,
                  "EnvConfig JSON (keys of generator/config.hpp: turn_degrees, step_length, fov_degrees, ...); "
                  "missing keys keep their defaults");
-  cmd.add_option("--width", f.width, "frame width in pixels (default: the config's, 300)");
-  cmd.add_option("--height", f.height, "frame height in pixels (default: the config's, 168)");
+  f.width_flag = cmd.add_option("--width", f.width, "frame width in pixels (default: the config's, 300)");
+  f.height_flag = cmd.add_option("--height", f.height, "frame height in pixels (default: the config's, 168)");
 }
 
 inline EnvConfig env_config(const EnvFlags& f) {
@@ -42,8 +45,8 @@ inline EnvConfig env_config(const EnvFlags& f) {
       throw std::runtime_error("config file " + f.config_file + ": " + e.what());
     }
   }
-  if (f.width != 0) c.width = f.width;
-  if (f.height != 0) c.height = f.height;
+  if (f.width_flag ? f.width_flag->count() > 0 : f.width != 0) c.width = f.width;
+  if (f.height_flag ? f.height_flag->count() > 0 : f.height != 0) c.height = f.height;
   try {
     c.validate();
   } catch (const std::invalid_argument& e) {
