@@ -67,11 +67,14 @@ struct BadFile {
 // Outcome of one command on one bad input, checked against the rule; counts into figures.
 struct Tally {
   int tried = 0, broken = 0;
-  void check(const Outcome& o, const std::string& names, const std::string& label) {
+  void check(const Outcome& o, const std::vector<std::string>& names, const std::string& label) {
     ++tried;
-    const std::string b = error_rule_broken(o, {names});
+    const std::string b = error_rule_broken(o, names);
     if (!b.empty()) ++broken;
     EXPECT_EQ(b, "") << label << ": " << o.describe();
+  }
+  void check(const Outcome& o, const std::string& name, const std::string& label) {
+    check(o, std::vector<std::string>{name}, label);
   }
   // verify's own format: one "BAD <file>: <problem>" line per bad shard on stdout, a
   // one-line summary error on stderr.
@@ -316,7 +319,6 @@ std::vector<BadFile> bad_checkpoints(const std::string& dir) {
     edit_hdf5(p, edit);
   };
   edited("missing-tensor", [](hid_t f) { delete_object(f, "policy.weight"); });
-  edited("missing-optimizer", [](hid_t f) { delete_object(f, "optimizer"); });
   edited("tensor-wrong-shape", [](hid_t f) { put_dataset(f, "fc.bias", H5T_IEEE_F32LE, {511}); });
   edited("tensor-float64", [](hid_t f) { put_dataset(f, "fc.bias", H5T_IEEE_F64LE, {512}); });
   edited("tensor-int32", [](hid_t f) { put_dataset(f, "policy.bias", H5T_STD_I32LE, {3}); });
@@ -371,7 +373,12 @@ TEST(BadCheckpoints, OtherModelOrImageSizeIsOneLine) {
     std::vector<std::string> args;
     std::vector<std::string> names;
   };
+  // Inference and --warm-start need the weights only; an exact --resume needs the optimiser too.
+  const std::string no_optimizer = s / "no-optimizer.h5";
+  fs::copy_file(in.ga, no_optimizer);
+  edit_hdf5(no_optimizer, [](hid_t f) { delete_object(f, "optimizer"); });
   const std::vector<Case> cases{
+      {{"train", "--resume", no_optimizer, "--quiet"}, {no_optimizer}},
       {{"train", "--resume", in.concat, "--model", "ga", "--quiet"}, {in.concat, "concat"}},
       {{"train", "--warm-start", in.concat, "--model", "ga", "--data", in.data, "--epochs", "1", "--out", s / "w1.h5",
         "--quiet"},
@@ -454,7 +461,7 @@ TEST(Vocabulary, AWordOutsideTheVocabularyIsRefused) {
                             {"train", "--warm-start", in.ga, "--data", dir, "--epochs", "1", "--out", dir + "-w.h5",
                              "--quiet"}},
                            dir + "-run");
-    for (const auto& r : o) tally.check(r, fs::path(dir).filename().string(), r.command);
+    for (const auto& r : o) tally.check(r, {fs::path(dir).filename().string(), "vocabulary"}, r.command);
   }
   report_figure("badinput", "bad-input", "instructions with words outside the vocabulary", tally.tried, 0, tally.broken);
 }
