@@ -1,0 +1,25 @@
+// libFuzzer: the environment config (`--config FILE`), as app/env_flags.hpp reads it:
+// nlohmann::json::parse then EnvConfig::from_json. Errors must be std::invalid_argument or
+// a JSON exception (both become one line); an accepted config must be valid and survive
+// a round trip through to_json unchanged.
+#include <cstdint>
+#include <cstdlib>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "generator/config.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const nlohmann::json j = nlohmann::json::parse(data, data + size, nullptr, false);
+  if (j.is_discarded()) return 0;
+  try {
+    const raygate::EnvConfig c = raygate::EnvConfig::from_json(j);
+    c.validate();
+    const raygate::EnvConfig again = raygate::EnvConfig::from_json(c.to_json());
+    if (again.to_json() != c.to_json()) std::abort();  // the stored config must read back the same
+  } catch (const std::invalid_argument&) {
+  } catch (const nlohmann::json::exception&) {
+  }
+  return 0;
+}
