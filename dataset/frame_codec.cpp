@@ -21,12 +21,15 @@ libdeflate_decompressor* thread_decompressor() {
 
 }  // namespace
 
-CompressedFrame compress_frame(const uint8_t* rgb, int height, int width) {
+CompressedFrame compress_frame(const uint8_t* rgb, int height, int width, FrameCoding coding) {
   const size_t row = size_t(width) * 3, n = row * size_t(height);
   thread_local std::vector<uint8_t> scratch;
   if (scratch.size() < raster_deflate_bound(n)) scratch.resize(raster_deflate_bound(n));
   CompressedFrame f;
-  const size_t size = raster_deflate(rgb, n, 3, row, scratch.data(), scratch.size());
+  size_t size = 0;
+  if (coding != FrameCoding::Dynamic) size = raster_deflate(rgb, n, 3, row, scratch.data(), scratch.size(), RasterCoding::Fixed);
+  if (coding == FrameCoding::Dynamic || (coding == FrameCoding::Auto && (size == 0 || size > n / 5)))
+    size = raster_deflate(rgb, n, 3, row, scratch.data(), scratch.size(), RasterCoding::Dynamic);
   if (size) {
     f.bytes.assign(scratch.data(), scratch.data() + size);
   } else {  // incompressible (noise): the chunk holds the frame as is

@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "dataset/raster_deflate.hpp"
+
 namespace raygate::dataset {
 
 struct CompressedFrame {
@@ -14,9 +16,14 @@ struct CompressedFrame {
   uint32_t crc32 = 0;          // CRC-32 (zlib's) of `bytes`: what /checksums/frames holds
 };
 
-// Compresses one RGB frame (height x width x 3 bytes, row-major HWC) with raster_deflate.
-// Deterministic and thread-safe: call it from the threads that render.
-CompressedFrame compress_frame(const uint8_t* rgb, int height, int width);
+// How compress_frame codes a frame: raster_deflate's fixed codes (fastest), its dynamic
+// codes (about a fifth fewer bytes for about 1.5x the time), or Auto: fixed, and dynamic
+// instead when fixed leaves more than a fifth of the raw bytes (busy frames).
+enum class FrameCoding { Fixed, Dynamic, Auto };
+
+// Compresses one RGB frame (height x width x 3 bytes, row-major HWC). Deterministic and
+// thread-safe: call it from the threads that render.
+CompressedFrame compress_frame(const uint8_t* rgb, int height, int width, FrameCoding coding = FrameCoding::Auto);
 
 // Decodes a chunk into `rgb` (frame_bytes bytes). False when the stream is corrupt or does
 // not hold exactly frame_bytes bytes (zlib's Adler-32 is checked). Thread-safe.

@@ -251,38 +251,22 @@ inline size_t ones_from(uint64_t e, size_t k) {
 }
 #endif
 
-// Greedy parse of p[0, n) into items: a literal run (bit 31 clear: its length) or a match
-// (bit 31 set, length in bits 0-8, distance in bits 9-24), counting symbols. The rule at
-// each position: take the longer of the two candidate matches (the nearer on ties) when
-// it has at least kMinMatch bytes, else a literal. The SIMD path applies the same rule 64
-// positions at a time, so every build gives the same stream. Returns the end of items.
-uint32_t* greedy_parse(const uint8_t* __restrict p, const size_t n, const size_t d1, const size_t d2, const bool simd,
-                       uint32_t* __restrict out, Counts& __restrict counts) {
+// Greedy parse of p[0, n), reported to a sink: sink.literals(begin, end) for a run of
+// literals p[begin, end), sink.match(length, far) for a match at distance d2 (far) or d1.
+// The rule at each position: take the longer of the two candidate matches (the nearer on
+// ties) when it has at least kMinMatch bytes, else a literal. The SIMD path applies the
+// same rule 64 positions at a time, so every build gives the same stream.
+template <typename Sink>
+void greedy_parse(const uint8_t* __restrict p, const size_t n, const size_t d1, const size_t d2, const bool simd,
+                  Sink& sink) {
   size_t run_start = 0;
-  const uint16_t sym1 = distance_code(d1).symbol, sym2 = distance_code(d2 ? d2 : d1).symbol;
-  const auto flush_literals = [&](size_t end) {
-    if (end <= run_start) return;
-    // Four bytes a step, past-the-run ones counted in slot 256: runs are mostly short,
-    // and a loop tail would mispredict.
-    const uint8_t* last = p + end - 1;
-    for (const uint8_t* q = p + run_start; q <= last; q += 4) {
-      ++counts.literal[0][*q];
-      ++counts.literal[1][q + 1 <= last ? q[1] : 256];
-      ++counts.literal[2][q + 2 <= last ? q[2] : 256];
-      ++counts.literal[3][q + 3 <= last ? q[3] : 256];
-    }
-    *out++ = uint32_t(end - run_start);
-    run_start = end;
-  };
   // The rule, given both candidates' lengths at i; returns the next position.
   const auto take = [&](size_t i, size_t len1, size_t len2) -> size_t {
     const bool far = len2 > len1;
     const size_t len = far ? len2 : len1;
     if (len < kMinMatch) return i + 1;  // stays in the literal run
-    flush_literals(i);
-    *out++ = 0x80000000u | uint32_t(len) | uint32_t(far ? d2 : d1) << 9;
-    ++counts.length[len];
-    ++counts.dist[far ? sym2 : sym1];
+    if (i > run_start) sink.literals(run_start, i);
+    sink.match(len, far);
     run_start = i + len;
     return i + len;
   };
@@ -322,9 +306,96 @@ uint32_t* greedy_parse(const uint8_t* __restrict p, const size_t n, const size_t
     const size_t len2 = d2 && i >= d2 ? match_length(p + i, p + i - d2, max) : 0;
     i = take(i, len1, len2);
   }
-  flush_literals(n);
-  return out;
+  if (n > run_start) sink.literals(run_start, n);
 }
+
+// The dynamic-Huffman sink: items (a literal run, bit 31 clear: its length; or a match,
+// bit 31 set, length in bits 0-8, distance in bits 9-24) and symbol counts.
+struct Tally {
+  const uint8_t* p;
+  size_t d1, d2;
+  uint16_t sym1, sym2;
+  uint32_t* out;
+  Counts& counts;
+
+  void literals(size_t begin, size_t end) {
+    // Four bytes a step, past-the-run ones counted in slot 256: runs are mostly short,
+    // and a loop tail would mispredict.
+    const uint8_t* last = p + end - 1;
+    for (const uint8_t* q = p + begin; q <= last; q += 4) {
+      ++counts.literal[0][*q];
+      ++counts.literal[1][q + 1 <= last ? q[1] : 256];
+      ++counts.literal[2][q + 2 <= last ? q[2] : 256];
+      ++counts.literal[3][q + 3 <= last ? q[3] : 256];
+    }
+    *out++ = uint32_t(end - begin);
+  }
+  void match(size_t len, bool far) {
+    *out++ = 0x80000000u | uint32_t(len) | uint32_t(far ? d2 : d1) << 9;
+    ++counts.length[len];
+    ++counts.dist[far ? sym2 : sym1];
+  }
+};
+
+// Deflate's fixed Huffman codes (RFC 1951 3.2.6), bit-reversed for LSB-first packing,
+// lengths and distances with their extra bits appended.
+uint32_t reversed(uint32_t code, int bits) {
+  uint32_t r = 0;
+  for (int b = 0; b < bits; ++b) r |= ((code >> b) & 1u) << (bits - 1 - b);
+  return r;
+}
+
+struct FixedCodes {
+  uint32_t literal[257];  // code | bits << 16; 256: nothing (past a literal run)
+  uint32_t length[kMaxMatch + 1];
+  uint8_t length_bits[kMaxMatch + 1];
+  FixedCodes() {
+    for (int v = 0; v < 256; ++v)
+      literal[v] = v < 144 ? reversed(0x30 + v, 8) | 8u << 16 : reversed(0x190 + v - 144, 9) | 9u << 16;
+    literal[256] = 0;
+    for (size_t len = kMinMatch; len <= kMaxMatch; ++len) {
+      const Coded& c = kLengths.of[len];
+      const int bits = c.symbol < 280 ? 7 : 8;
+      const uint32_t code = c.symbol < 280 ? reversed(c.symbol - 256, 7) : reversed(0xC0 + c.symbol - 280, 8);
+      length[len] = code | uint32_t(c.extra) << bits;
+      length_bits[len] = uint8_t(bits + c.extra_bits);
+    }
+  }
+};
+const FixedCodes kFixed;
+
+// The fixed-Huffman sink: writes the stream as the parse goes (one pass, no counts), and
+// gives up once the output is no smaller than `limit`.
+struct FixedCoder {
+  const uint8_t* p;
+  BitWriter w;
+  uint64_t dist[2];  // near, far: the 5-bit code with its extra bits
+  int dist_bits[2];
+  size_t limit;
+  bool full = false;
+
+  void literals(size_t begin, size_t end) {
+    if (full) return;
+    const uint8_t* last = p + end - 1;
+    for (const uint8_t* q = p + begin; q <= last; q += 3) {  // three literals (<= 27 bits) per flush
+      const uint32_t a = kFixed.literal[*q], b = kFixed.literal[q + 1 <= last ? q[1] : 256],
+                     c = kFixed.literal[q + 2 <= last ? q[2] : 256];
+      const int la = a >> 16, lb = b >> 16;
+      w.add(uint64_t(a & 0xffff) | uint64_t(b & 0xffff) << la | uint64_t(c & 0xffff) << (la + lb), la + lb + int(c >> 16));
+      w.flush();
+      if (w.pos > limit) {  // noise: not worth it
+        full = true;
+        return;
+      }
+    }
+  }
+  void match(size_t len, bool far) {
+    if (full) return;
+    w.add(kFixed.length[len] | dist[far] << kFixed.length_bits[len], kFixed.length_bits[len] + dist_bits[far]);
+    w.flush();
+    full = w.pos > limit;  // (a 3-byte match at a far distance costs 25 bits)
+  }
+};
 
 // Per-thread scratch: the items of a parse and its counts.
 struct Parse {
@@ -339,7 +410,9 @@ struct Parse {
   void run(const uint8_t* p, size_t n, size_t d1, size_t d2, bool simd) {
     if (items.size() < n + 1) items.resize(n + 1);  // at most one item per byte
     std::memset(&counts, 0, sizeof counts);
-    end = greedy_parse(p, n, d1, d2, simd, items.data(), counts);
+    Tally tally{p, d1, d2, distance_code(d1).symbol, distance_code(d2 ? d2 : d1).symbol, items.data(), counts};
+    greedy_parse(p, n, d1, d2, simd, tally);
+    end = tally.out;
     for (int s = 0; s < 256; ++s)
       litlen_freq[s] = counts.literal[0][s] + counts.literal[1][s] + counts.literal[2][s] + counts.literal[3][s];
     std::fill(litlen_freq + 256, litlen_freq + kLitLenSymbols, 0);
@@ -503,16 +576,41 @@ size_t encode(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes,
   return pos;
 }
 
+size_t encode_fixed(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes, uint8_t* out, size_t capacity,
+                    bool simd) {
+  if (n < 64 || pixel_bytes == 0 || pixel_bytes > kWindow || capacity < n + 8) return 0;
+  const size_t d1 = pixel_bytes;
+  const size_t d2 = row_bytes > d1 && row_bytes <= kWindow ? row_bytes : 0;
+  out[0] = 0x78;
+  out[1] = 0x01;
+  FixedCoder coder{in, BitWriter{out + 2}, {}, {}, n - 48};
+  for (int far = 0; far < 2; ++far) {
+    const Coded c = distance_code(far && d2 ? d2 : d1);
+    coder.dist[far] = reversed(c.symbol, 5) | uint64_t(c.extra) << 5;
+    coder.dist_bits[far] = 5 + c.extra_bits;
+  }
+  coder.w.add(1, 1);  // final block
+  coder.w.add(1, 2);  // fixed Huffman
+  greedy_parse(in, n, d1, d2, simd, coder);
+  if (coder.full) return 0;
+  coder.w.add(0, 7);  // end of block: code 0000000
+  coder.w.finish();
+  size_t pos = 2 + coder.w.pos;
+  if (pos + 4 >= n) return 0;
+  const uint32_t adler = libdeflate_adler32(1, in, n);
+  out[pos++] = uint8_t(adler >> 24);
+  out[pos++] = uint8_t(adler >> 16);
+  out[pos++] = uint8_t(adler >> 8);
+  out[pos++] = uint8_t(adler);
+  return pos;
+}
+
 }  // namespace
 
 size_t raster_deflate(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes, uint8_t* out,
-                      size_t capacity) {
-  return encode(in, n, pixel_bytes, row_bytes, out, capacity, true);
-}
-
-size_t raster_deflate_portable(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes, uint8_t* out,
-                               size_t capacity) {
-  return encode(in, n, pixel_bytes, row_bytes, out, capacity, false);
+                      size_t capacity, RasterCoding coding, bool simd) {
+  return coding == RasterCoding::Fixed ? encode_fixed(in, n, pixel_bytes, row_bytes, out, capacity, simd)
+                                       : encode(in, n, pixel_bytes, row_bytes, out, capacity, simd);
 }
 
 }  // namespace raygate::dataset

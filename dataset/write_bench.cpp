@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <iterator>
 
 #include <nlohmann/json.hpp>
 
@@ -57,6 +58,14 @@ WriteBenchResult run_write_bench(const std::vector<uint8_t>& frames, int height,
   r.compress_mb_per_s_per_core = double(n * fb) / s / 1e6;
   r.compress_ratio = double(packed) / double(n * fb);
 
+  packed = 0;
+  t = thread_cpu();
+  for (size_t i = 0; i < n; ++i)
+    packed += compress_frame(frames.data() + i * fb, height, width, FrameCoding::Dynamic).bytes.size();
+  s = thread_cpu() - t;
+  r.dynamic_mb_per_s_per_core = double(n * fb) / s / 1e6;
+  r.dynamic_ratio = double(packed) / double(n * fb);
+
   const size_t ref = std::min(n, size_t(std::max(1, o.reference_frames)));
   libdeflate_compressor* c = libdeflate_alloc_compressor(1);
   std::vector<uint8_t> out(libdeflate_zlib_compress_bound(c, fb));
@@ -74,7 +83,8 @@ WriteBenchResult run_write_bench(const std::vector<uint8_t>& frames, int height,
   s = thread_cpu() - t;
   r.lower_bound_mb_per_s = double(n * fb) / std::max(s, 1e-9) / 1e6;
 
-  // A whole shard, as the generator writes one: compress in parallel, append, commit.
+  // A whole shard: every frame compressed on `threads` threads (one parallel loop, as the
+  // generator compresses in its rendering threads), then appended, then committed.
   std::string tmpl = (std::filesystem::path(o.dir) / "raygate-write-bench-XXXXXX").string();
   if (!::mkdtemp(tmpl.data())) throw DatasetError(o.dir + ": cannot make a scratch folder for the write bench");
   const std::string dir = tmpl, path = dir + "/bench.h5";
@@ -86,15 +96,14 @@ WriteBenchResult run_write_bench(const std::vector<uint8_t>& frames, int height,
     meta.width = width;
     const double cpu0 = process_cpu(), t0 = wall();
     ShardWriter writer(path, meta, r.threads);
+    std::vector<CompressedFrame> chunks(n);
+#pragma omp parallel for num_threads(r.threads) schedule(dynamic, 4)
+    for (long k = 0; k < long(n); ++k) chunks[k] = compress_frame(frames.data() + size_t(k) * fb, height, width);
+    const double ta = wall();
+    r.seconds_compress = ta - t0;
     const size_t len = size_t(std::clamp(o.episode_length, 1, 65535));
     for (size_t first = 0; first < n; first += len) {
       const size_t m = std::min(len, n - first);
-      const double tc = wall();
-      std::vector<CompressedFrame> chunks(m);
-#pragma omp parallel for num_threads(r.threads) schedule(dynamic, 1)
-      for (long k = 0; k < long(m); ++k) chunks[k] = compress_frame(frames.data() + (first + k) * fb, height, width);
-      const double ta = wall();
-      r.seconds_compress += ta - tc;
       EpisodeRecord e;
       e.mode = "bench";
       e.split = "train";
@@ -104,9 +113,11 @@ WriteBenchResult run_write_bench(const std::vector<uint8_t>& frames, int height,
       e.length = int32_t(m);
       std::vector<StepRecord> steps(m);
       for (size_t k = 0; k < m; ++k) steps[k].step = uint16_t(k);
-      writer.add_episode(e, steps, std::move(chunks));
-      r.seconds_add += wall() - ta;
+      writer.add_episode(e, steps,
+                         std::vector<CompressedFrame>(std::make_move_iterator(chunks.begin() + long(first)),
+                                                      std::make_move_iterator(chunks.begin() + long(first + m))));
     }
+    r.seconds_add = wall() - ta;
     const double tc = wall();
     writer.commit();
     r.seconds_commit = wall() - tc;
@@ -131,6 +142,8 @@ nlohmann::json WriteBenchResult::to_json() const {
           {"compress_us_per_frame", compress_us_per_frame},
           {"compress_mb_per_s_per_core", compress_mb_per_s_per_core},
           {"compress_ratio", compress_ratio},
+          {"dynamic_mb_per_s_per_core", dynamic_mb_per_s_per_core},
+          {"dynamic_ratio", dynamic_ratio},
           {"libdeflate1_mb_per_s_per_core", libdeflate_mb_per_s_per_core},
           {"libdeflate1_ratio", libdeflate_ratio},
           {"memcpy_mb_per_s", lower_bound_mb_per_s},
@@ -149,11 +162,12 @@ std::string WriteBenchResult::to_text() const {
   std::snprintf(b, sizeof b,
                 "shard write bench: %llu frames at %dx%d\n"
                 "compress, one core (CPU time): %.0f MB/s = %.1f us/frame, %.1f%% of raw "
-                "(libdeflate level 1: %.0f MB/s, %.1f%%; memcpy %.0f MB/s)\n"
+                "(dynamic codes only: %.0f MB/s, %.1f%%; libdeflate level 1: %.0f MB/s, %.1f%%; memcpy %.0f MB/s)\n"
                 "whole shard, %d threads: %.0f frames/s (%.2f s: compress %.2f, add_episode %.2f, commit %.2f; "
                 "%.1f us CPU/frame), %.1f%% of raw on disk\n",
                 static_cast<unsigned long long>(frames), width, height, compress_mb_per_s_per_core,
-                compress_us_per_frame, 100 * compress_ratio, libdeflate_mb_per_s_per_core, 100 * libdeflate_ratio,
+                compress_us_per_frame, 100 * compress_ratio, dynamic_mb_per_s_per_core, 100 * dynamic_ratio,
+                libdeflate_mb_per_s_per_core, 100 * libdeflate_ratio,
                 lower_bound_mb_per_s, threads, shard_frames_per_s, shard_seconds, seconds_compress, seconds_add,
                 seconds_commit, cpu_us_per_frame, 100 * disk_ratio);
   return b;

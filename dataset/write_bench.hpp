@@ -21,8 +21,10 @@ struct WriteBenchOptions {
 struct WriteBenchResult {
   int threads = 0, height = 0, width = 0;
   uint64_t frames = 0;
-  // One core, CPU time: our raster deflate, and libdeflate level 1 on the same frames.
+  // One core, CPU time: compress_frame as the writer uses it (FrameCoding::Auto), the
+  // dynamic codes alone, and libdeflate level 1 on the same frames, for reference.
   double compress_us_per_frame = 0, compress_mb_per_s_per_core = 0, compress_ratio = 0;
+  double dynamic_mb_per_s_per_core = 0, dynamic_ratio = 0;
   double libdeflate_mb_per_s_per_core = 0, libdeflate_ratio = 0;
   double lower_bound_mb_per_s = 0;  // memcpy of the frames on one core: the memory's pace
   // A whole shard with `threads` threads, wall clock.

@@ -15,13 +15,14 @@
 namespace raygate::dataset {
 namespace {
 
-std::vector<uint8_t> encode(const std::vector<uint8_t>& in, size_t px, size_t row, bool simd = true) {
+std::vector<uint8_t> encode(const std::vector<uint8_t>& in, size_t px, size_t row,
+                            RasterCoding coding = RasterCoding::Dynamic, bool simd = true) {
   std::vector<uint8_t> out(raster_deflate_bound(in.size()));
-  const size_t n = simd ? raster_deflate(in.data(), in.size(), px, row, out.data(), out.size())
-                        : raster_deflate_portable(in.data(), in.size(), px, row, out.data(), out.size());
-  out.resize(n);
+  out.resize(raster_deflate(in.data(), in.size(), px, row, out.data(), out.size(), coding, simd));
   return out;
 }
+
+constexpr RasterCoding kCodings[] = {RasterCoding::Fixed, RasterCoding::Dynamic};
 
 bool libdeflate_decodes(const std::vector<uint8_t>& stream, const std::vector<uint8_t>& want) {
   std::vector<uint8_t> got(want.size());
@@ -94,15 +95,17 @@ TEST(RasterDeflate, DecodesExactlyWithLibdeflateAndHdf5OnAdversarialInputs) {
   for (int t = 0; t < 1500; ++t) {
     const size_t n = 1 + rng() % (t < 1400 ? 3000 : 120000), px = 1 + rng() % 4, row = px * (1 + rng() % 80);
     const auto in = make_input(rng, t % 6, n, row);
-    const auto stream = encode(in, px, row);
-    if (stream.empty()) continue;  // not smaller than the input: stored raw instead
-    ++compressed;
-    EXPECT_LT(stream.size(), in.size());
-    ASSERT_TRUE(libdeflate_decodes(stream, in)) << "case " << t << ", " << n << " bytes, kind " << t % 6;
-    if (t % 10 == 0) ASSERT_EQ(hdf5_decode(stream, in.size()), in) << "case " << t;
-    ASSERT_EQ(encode(in, px, row, false), stream) << "SIMD and portable paths differ, case " << t;
+    for (const RasterCoding coding : kCodings) {
+      const auto stream = encode(in, px, row, coding);
+      if (stream.empty()) continue;  // not smaller than the input: stored raw instead
+      ++compressed;
+      EXPECT_LT(stream.size(), in.size());
+      ASSERT_TRUE(libdeflate_decodes(stream, in)) << "case " << t << ", " << n << " bytes, kind " << t % 6;
+      if (t % 10 == 0) ASSERT_EQ(hdf5_decode(stream, in.size()), in) << "case " << t;
+      ASSERT_EQ(encode(in, px, row, coding, false), stream) << "SIMD and portable paths differ, case " << t;
+    }
   }
-  EXPECT_GT(compressed, 1000);
+  EXPECT_GT(compressed, 1700);
 }
 
 TEST(RasterDeflate, SkewedFrequenciesGetLengthLimitedCodes) {
@@ -117,7 +120,7 @@ TEST(RasterDeflate, SkewedFrequenciesGetLengthLimitedCodes) {
     b = c;
   }
   std::shuffle(in.begin(), in.end(), std::mt19937(8));
-  const auto stream = encode(in, 3, 900);
+  const auto stream = encode(in, 3, 900, RasterCoding::Dynamic);
   ASSERT_FALSE(stream.empty());
   EXPECT_TRUE(libdeflate_decodes(stream, in));
   EXPECT_EQ(hdf5_decode(stream, in.size()), in);
@@ -127,25 +130,42 @@ TEST(RasterDeflate, FramesRoundTripAndPathsAgree) {
   for (const auto [h, w] : {std::pair{168, 300}, {42, 75}, {7, 5}, {1, 1000}, {300, 2}}) {
     std::vector<uint8_t> frame(size_t(h) * w * 3);
     synthetic_frame(frame.data(), h, w, 17);
-    const auto stream = encode(frame, 3, size_t(w) * 3);
-    ASSERT_FALSE(stream.empty()) << w << "x" << h;
-    EXPECT_TRUE(libdeflate_decodes(stream, frame)) << w << "x" << h;
-    EXPECT_EQ(hdf5_decode(stream, frame.size()), frame) << w << "x" << h;
-    EXPECT_EQ(encode(frame, 3, size_t(w) * 3, false), stream);
+    for (const RasterCoding coding : kCodings) {
+      const auto stream = encode(frame, 3, size_t(w) * 3, coding);
+      ASSERT_FALSE(stream.empty()) << w << "x" << h;
+      EXPECT_TRUE(libdeflate_decodes(stream, frame)) << w << "x" << h;
+      EXPECT_EQ(hdf5_decode(stream, frame.size()), frame) << w << "x" << h;
+      EXPECT_EQ(encode(frame, 3, size_t(w) * 3, coding, false), stream);
+    }
   }
+  // Dynamic codes fit the frame: smaller than the fixed ones.
+  std::vector<uint8_t> frame(168 * 300 * 3);
+  synthetic_frame(frame.data(), 168, 300, 3);
+  EXPECT_LT(encode(frame, 3, 900, RasterCoding::Dynamic).size(), encode(frame, 3, 900, RasterCoding::Fixed).size());
 }
 
 TEST(RasterDeflate, FlatAndNoiseInputs) {
   const std::vector<uint8_t> zeros(151200, 0);
-  const auto z = encode(zeros, 3, 900);
-  ASSERT_FALSE(z.empty());
-  EXPECT_LT(z.size(), 1000u);
-  EXPECT_TRUE(libdeflate_decodes(z, zeros));
   std::mt19937 rng(4);
   std::vector<uint8_t> noise(151200);
   for (auto& b : noise) b = uint8_t(rng());
-  EXPECT_TRUE(encode(noise, 3, 900).empty());  // no gain: the caller stores it raw
-  EXPECT_TRUE(encode(std::vector<uint8_t>(10, 1), 3, 9).empty());  // too small to bother
+  for (const RasterCoding coding : kCodings) {
+    const auto z = encode(zeros, 3, 900, coding);
+    ASSERT_FALSE(z.empty());
+    EXPECT_LT(z.size(), 1000u);
+    EXPECT_TRUE(libdeflate_decodes(z, zeros));
+    EXPECT_TRUE(encode(noise, 3, 900, coding).empty());  // no gain: the caller stores it raw
+    EXPECT_TRUE(encode(std::vector<uint8_t>(10, 1), 3, 9, coding).empty());  // too small to bother
+  }
+  // Far 3-byte matches cost more than their bytes with fixed codes: the encoder must stop
+  // in time rather than overrun its buffer.
+  std::vector<uint8_t> stripes(30000 * 3);
+  for (size_t i = 0; i < stripes.size(); ++i) stripes[i] = uint8_t(i < 30000 ? rng() : stripes[i - 30000]);
+  for (size_t i = 30000; i < stripes.size(); i += 4) stripes[i] ^= 0x55;  // breaks every match after 3 bytes
+  for (const RasterCoding coding : kCodings) {
+    const auto s = encode(stripes, 1, 30000, coding);
+    if (!s.empty()) EXPECT_TRUE(libdeflate_decodes(s, stripes));
+  }
 }
 
 TEST(FrameCodec, CompressedFramesDecodeAndCorruptionIsRefused) {

@@ -1,5 +1,5 @@
 // The shard writer's speed and bytes ratio on real rendered frames (raygate::Renderer,
-// random walks through hard-mode episodes). Prints the figures docs/dataset.md quotes;
+// the oracle's trajectories through hard-mode episodes, as `raygate generate` records). Prints the figures docs/dataset.md quotes;
 // asserts what holds on any machine: at most 30% of raw bytes on disk, and the raster
 // deflate encoder several times faster per core than libdeflate level 1 (both in CPU time).
 // More frames or threads: RAYGATE_WRITE_BENCH_FRAMES=6000 RAYGATE_WRITE_BENCH_THREADS=2.
@@ -7,7 +7,6 @@
 
 #include <cstdio>
 #include <cstdlib>
-#include <random>
 
 #include <nlohmann/json.hpp>
 
@@ -15,6 +14,7 @@
 #include "generator/episode.hpp"
 #include "generator/renderer.hpp"
 #include "generator/world.hpp"
+#include "oracle/oracle.hpp"
 
 namespace raygate {
 namespace {
@@ -24,20 +24,21 @@ int env_int(const char* name, int fallback) {
   return v ? std::max(1, std::atoi(v)) : fallback;
 }
 
-// Frames along random walks (turns and steps) of hard episodes, as the generator sees.
+// Every state of oracle episodes in hard mode, as the generator records them.
 std::vector<uint8_t> rendered_frames(int count, const EnvConfig& config) {
   const Renderer renderer(config);
+  const Oracle oracle(config);
   std::vector<uint8_t> frames(size_t(count) * renderer.frame_bytes());
-  std::mt19937 rng(11);
   Episode episode;
   AgentState state;
-  for (int i = 0; i < count; ++i) {
-    if (i % 25 == 0 || state.done()) {
-      episode = make_episode(config, Mode::Hard, Split::Train, 1000 + uint64_t(i));
+  state.outcome = Outcome::Timeout;  // start a new episode first
+  for (int i = 0, e = 0; i < count; ++i) {
+    if (state.done()) {
+      episode = make_episode(config, Mode::Hard, Split::Train, 1000 + uint64_t(e++));
       state = initial_state(episode);
     }
     renderer.render(episode, state.pose, frames.data() + size_t(i) * renderer.frame_bytes());
-    step(config, episode, state, Action(rng() % 3 == 0 ? 2 : rng() % 3));
+    step(config, episode, state, oracle.action(episode, state));
   }
   return frames;
 }
