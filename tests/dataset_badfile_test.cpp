@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <set>
 
@@ -234,15 +235,23 @@ TEST_F(BadFiles, FlipsAnywhereAreCaughtOrHarmless) {
   }
   const ShardReader ref(good_);
   std::vector<uint8_t> want(ref.frame_bytes()), got(ref.frame_bytes());
+  // 250 random places; RAYGATE_EXHAUSTIVE_FLIPS=1: every byte outside the frame chunks.
+  std::vector<uint64_t> places;
   std::mt19937_64 rng(7);
+  if (std::getenv("RAYGATE_EXHAUSTIVE_FLIPS")) {
+    for (uint64_t at = 0; at < bytes.size(); ++at)
+      if (!frame_bytes.count(at)) places.push_back(at);
+  } else {
+    while (places.size() < 250) {
+      const uint64_t at = rng() % bytes.size();
+      if (!frame_bytes.count(at)) places.push_back(at);
+    }
+  }
   int caught = 0, harmless = 0;
-  for (int trial = 0; trial < 250; ++trial) {
-    uint64_t at;
-    do at = rng() % bytes.size();
-    while (frame_bytes.count(at));
+  for (const uint64_t at : places) {
     const std::string path = dir_ / "flip.h5";
     auto b = bytes;
-    b[at] ^= uint8_t(1u << (rng() % 8));
+    b[at] ^= uint8_t(1u << (at % 8));
     put_file_bytes(path, b);
     StderrCapture capture;
     const VerifyReport v = verify_shard(path, {1, true});
@@ -272,8 +281,9 @@ TEST_F(BadFiles, FlipsAnywhereAreCaughtOrHarmless) {
     }
     EXPECT_EQ(capture.finish(), "") << "byte " << at;
   }
-  std::printf("metadata flips: %d caught, %d harmless\n", caught, harmless);
-  EXPECT_GT(caught, 100);
+  std::printf("metadata flips: %zu places of %zu bytes (%zu in frame chunks): %d caught, %d harmless\n",
+              places.size(), bytes.size(), frame_bytes.size(), caught, harmless);
+  EXPECT_GT(caught, int(places.size()) * 2 / 3);
 }
 
 TEST_F(BadFiles, FlipsInAttributesAreCaught) {
