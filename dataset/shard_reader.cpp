@@ -41,8 +41,6 @@ struct ShardReader::Impl {
   size_t frame_bytes = 0;
   h5::Id file, frames;
   nlohmann::json sums;  // dataset path -> CRC-32
-  // The stored bytes of frame `index`'s chunk, checked against its checksum.
-  CompressedFrame read_stored(size_t index) const;
 
   void open();
   void check_sum(const std::string& path, const void* data, size_t bytes) const;
@@ -50,6 +48,8 @@ struct ShardReader::Impl {
   std::vector<T> read(const std::string& path, const std::vector<int64_t>& dims, std::vector<hsize_t>* shape = nullptr);
   std::vector<std::string> read_strings(const std::string& path, size_t rows);
   void open_frames(int64_t N);
+  // The stored bytes of frame `index`'s chunk, checked against its checksum.
+  CompressedFrame read_stored(size_t index) const;
   std::string frame_name(size_t i) const {
     if (i >= steps.size()) return "frame " + std::to_string(i);
     return "frame " + std::to_string(i) + " (episode " + std::to_string(steps[i].episode) + ", step " +
