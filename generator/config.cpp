@@ -40,7 +40,10 @@ nlohmann::json EnvConfig::to_json() const {
 EnvConfig EnvConfig::from_json(const nlohmann::json& j) {
   if (!j.is_object()) throw std::invalid_argument("invalid config: expected a JSON object");
   EnvConfig c;
-  for (const auto& [key, value] : j.items()) {
+  for (const auto& item : j.items()) {
+    // Named references, not a structured binding: lambdas may not capture those before C++20 (clang refuses).
+    const std::string& key = item.key();
+    const nlohmann::json& value = item.value();
     auto number = [&](double& field) {
       if (!value.is_number()) throw std::invalid_argument("invalid config: " + key + " must be a number");
       field = value.get<double>();
