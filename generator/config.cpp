@@ -1,6 +1,8 @@
 #include "generator/config.hpp"
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -50,7 +52,13 @@ EnvConfig EnvConfig::from_json(const nlohmann::json& j) {
     };
     auto integer = [&](int& field) {
       if (!value.is_number_integer()) throw std::invalid_argument("invalid config: " + key + " must be an integer");
-      field = value.get<int>();
+      // get<int>() would wrap a large number silently (4294967376 -> 80).
+      const bool fits = value.is_number_unsigned()
+                            ? value.get<uint64_t>() <= uint64_t(std::numeric_limits<int>::max())
+                            : value.get<int64_t>() >= std::numeric_limits<int>::min() &&
+                                  value.get<int64_t>() <= std::numeric_limits<int>::max();
+      if (!fits) throw std::invalid_argument("invalid config: " + key + " is out of range");
+      field = int(value.get<int64_t>());
     };
     if (key == "room_size") number(c.room_size);
     else if (key == "agent_radius") number(c.agent_radius);
