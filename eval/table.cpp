@@ -5,9 +5,11 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -302,6 +304,28 @@ json ExperimentConfig::to_json() const {
           {"lr", lr}, {"loss", loss}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
+namespace {
+
+// An integer key of a preset, or `fallback` when absent. json::value would truncate 2.5 to 2
+// and wrap 4294967300 to 4 silently: both are refused here.
+template <typename T>
+T integer_key(const json& j, const char* key, T fallback) {
+  if (!j.contains(key)) return fallback;
+  const json& v = j.at(key);
+  bool fits = v.is_number_integer();
+  if (fits && v.is_number_unsigned())
+    fits = v.get<uint64_t>() <= uint64_t(std::numeric_limits<T>::max());
+  else if (fits)
+    fits = v.get<int64_t>() >= int64_t(std::numeric_limits<T>::min()) &&
+           (std::numeric_limits<T>::is_signed ? v.get<int64_t>() <= int64_t(std::numeric_limits<T>::max()) : true);
+  if (!fits)
+    throw std::invalid_argument(std::string("experiment config: ") + key + " must be a whole number in range, got " +
+                                v.dump());
+  return v.is_number_unsigned() ? T(v.get<uint64_t>()) : T(v.get<int64_t>());
+}
+
+}  // namespace
+
 ExperimentConfig ExperimentConfig::from_json(const json& j) {
   if (!j.is_object()) throw std::invalid_argument("experiment config must be a JSON object");
   ExperimentConfig c;
@@ -316,14 +340,14 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.algos = j.value("algos", c.algos);
     c.models = j.value("models", c.models);
     c.modes = j.value("modes", c.modes);
-    c.rounds = j.value("rounds", c.rounds);
-    c.episodes_per_round = j.value("episodes_per_round", c.episodes_per_round);
-    c.epochs = j.value("epochs", c.epochs);
-    c.eval_episodes = j.value("eval_episodes", c.eval_episodes);
-    c.curve_eval_episodes = j.value("curve_eval_episodes", c.curve_eval_episodes);
-    c.seed = j.value("seed", c.seed);
+    c.rounds = integer_key(j, "rounds", c.rounds);
+    c.episodes_per_round = integer_key(j, "episodes_per_round", c.episodes_per_round);
+    c.epochs = integer_key(j, "epochs", c.epochs);
+    c.eval_episodes = integer_key(j, "eval_episodes", c.eval_episodes);
+    c.curve_eval_episodes = integer_key(j, "curve_eval_episodes", c.curve_eval_episodes);
+    c.seed = integer_key(j, "seed", c.seed);
     c.oracle = j.value("oracle", c.oracle);
-    c.batch = j.value("batch", c.batch);
+    c.batch = integer_key(j, "batch", c.batch);
     c.lr = j.value("lr", c.lr);
     c.loss = j.value("loss", c.loss);
     c.val_fraction = j.value("val_fraction", c.val_fraction);
