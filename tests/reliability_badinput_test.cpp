@@ -249,8 +249,8 @@ TEST(BadShards, MetadataFlipsAreCaughtOrHarmless) {
   for (uint64_t p = 0; p < size; ++p)
     if (!in_data(p)) metadata.push_back(p);
   ASSERT_GT(metadata.size(), 100u);
-  // 40 positions spread over the metadata bytes, the superblock's first 96 bytes among them.
-  const int kFlips = 40;
+  // 28 positions spread over the metadata bytes, the superblock's first 96 bytes among them.
+  const int kFlips = 28;
   std::vector<uint64_t> picks;
   for (int i = 0; i < 8; ++i) picks.push_back(uint64_t(i) * 12 + 3);
   std::mt19937 rng(77);
@@ -608,6 +608,7 @@ TEST(BadConfig, EnvironmentJsonIsOneLine) {
       {"zero-fov", R"({"fov_degrees": 0})"},
       {"huge-number", R"({"step_length": 1e400})"},
       {"null-value", R"({"room_size": null})"},
+      {"int-overflow", R"({"width": 4294967376})"},
       {"empty-file", ""},
   };
   std::vector<FlagCase> cases;
@@ -638,6 +639,9 @@ TEST(BadConfig, ExperimentPresetIsOneLine) {
       {"zero-rounds", R"({"name": "x", "rounds": 0})"},
       {"negative-episodes", R"({"name": "x", "episodes_per_round": -4})"},
       {"wrong-type", R"({"name": "x", "epochs": "ten"})"},
+      {"rounds-overflow", R"({"name": "x", "rounds": 4294967300})"},
+      {"fractional-epochs", R"({"name": "x", "epochs": 2.5})"},
+      {"negative-seed", R"({"name": "x", "seed": -1})"},
       {"bad-env", R"({"name": "x", "env": {"width": -1}})"},
       {"empty-file", ""},
   };

@@ -39,8 +39,11 @@ std::vector<std::string> generate_args(const std::string& out, int episodes, int
 // Where a kill landed, for the figures.
 struct KillTally {
   int kills = 0, mid_run = 0, files_checked = 0, lost = 0;
+  int stale_temporaries = 0;  // left by killed writers after the rerun (not shards: never listed)
   std::map<std::string, int> phases;
-  nlohmann::json to_json() const { return {{"mid_run", mid_run}, {"phases", phases}}; }
+  nlohmann::json to_json() const {
+    return {{"mid_run", mid_run}, {"phases", phases}, {"stale_temporaries_after_rerun", stale_temporaries}};
+  }
 };
 
 // Every *.h5 under dir is whole; every earlier file keeps its digest. Counts into tally.
@@ -106,6 +109,7 @@ TEST(KillGenerate, EarlierShardsIntactNoPartialShardRerunMatches) {
       EXPECT_TRUE(rerun.exited(0)) << rerun.describe();
     EXPECT_EQ(shard_difference(dir + "/" + shard_name, ref_shards[0]), "");
     expect_nothing_lost(dir, before, tally, "after the rerun");
+    tally.stale_temporaries += int(files_containing(dir, ".tmp").size());
   }
   report_figure("kill", "kill -9", "generate", tally.kills, tally.files_checked, tally.lost, tally.to_json());
   EXPECT_GE(tally.mid_run, kKills / 2) << "most kills should land while the run is going";
@@ -177,6 +181,7 @@ TEST(KillTrain, CheckpointsIntactAndResumeGivesTheSameWeights) {
     EXPECT_EQ(checkpoint_difference(ckpt, s / "ref.h5"), "") << again.describe();
     before.erase(ckpt);
     expect_nothing_lost(dir, before, tally, "after the resume");
+    tally.stale_temporaries += int(files_containing(dir, ".tmp").size());
   }
   report_figure("kill", "kill -9", "train", tally.kills, tally.files_checked, tally.lost, tally.to_json());
   EXPECT_GE(tally.mid_run, kKills / 2);
@@ -242,6 +247,7 @@ TEST(KillDagger, FinishedRoundsIntactAndResumeGivesTheSameFinalWeights) {
     for (const auto& ref_shard : ref_shards)
       EXPECT_EQ(shard_difference(dir + "/data/" + fs::path(ref_shard).filename().string(), ref_shard), "");
     expect_nothing_lost(dir, before, tally, "after the resume");
+    tally.stale_temporaries += int(files_containing(dir, ".tmp").size());
   }
   report_figure("kill", "kill -9", "dagger", tally.kills, tally.files_checked, tally.lost, tally.to_json());
   EXPECT_GE(tally.mid_run, kKills / 2);
