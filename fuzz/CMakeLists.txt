@@ -14,6 +14,8 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 set(RAYGATE_BUILD_TESTS OFF CACHE BOOL "" FORCE)
+set(CMAKE_CXX_STANDARD 17)  # the raygate project sets it in its own scope, below this one
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
 
 # Everything below, the raygate libraries included, gets coverage instrumentation and the
 # sanitizers; only the fuzz executables link libFuzzer's main.

@@ -1,8 +1,9 @@
 // libFuzzer: the experiment preset (`raygate table --config FILE`): ExperimentConfig::from_json
-// on any JSON. Errors must be std::invalid_argument or a JSON exception; an accepted preset
+// on any JSON. Errors must be exceptions with a one-line message (main prints it); an accepted preset
 // must validate and survive a round trip through to_json unchanged.
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -17,8 +18,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     c.validate();
     const auto again = raygate::eval::ExperimentConfig::from_json(c.to_json());
     if (again.to_json() != c.to_json()) std::abort();
-  } catch (const std::invalid_argument&) {
-  } catch (const nlohmann::json::exception&) {
+  } catch (const std::exception& e) {
+    // The command line prints what() as its one error line: it must be one, non-empty line.
+    if (!*e.what() || std::strchr(e.what(), '\n')) std::abort();
   }
   return 0;
 }
