@@ -21,7 +21,7 @@ trap 'rm -f "$log"' EXIT
 regex=$(ctest --test-dir "$build" --show-only=json-v1 | /usr/bin/python3 -c '
 import json, os, re, sys
 names = [t["name"] for t in json.load(sys.stdin)["tests"]
-         if os.path.basename(t["command"][0]).startswith("reliability_")]
+         if os.path.basename(t.get("command", [""])[0]).startswith("reliability_")]
 print("^(" + "|".join(re.escape(n) for n in names) + ")$")')
 start=$(date +%s)
 set +e
@@ -45,6 +45,8 @@ def total(kinds, key="count"):
 print(f"\n{'kind':<16} {'count':>6} {'checked':>8} {'lost':>5}  what")
 for r in sorted(rows, key=lambda r: (r["kind"], r["target"])):
     print(f"{r['kind']:<16} {r['count']:>6} {r['files_checked']:>8} {r['lost']:>5}  {r['target']}")
+    if r["kind"] in ("kill -9", "bit-flip") and "extra" in r:
+        print(f"{'':<37}  {json.dumps(r['extra'], sort_keys=True)}")
 lost = sum(r["lost"] for r in rows)
 print()
 print(f"faults injected:    {total(faults)} ({total({'kill -9'})} kill -9 at random moments, "

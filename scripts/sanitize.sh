@@ -41,7 +41,7 @@ if [ -n "$filter" ]; then
 import json, os, re, sys
 want = re.compile(sys.argv[1])
 names = [t["name"] for t in json.load(sys.stdin)["tests"]
-         if want.search(os.path.basename(t["command"][0]))]
+         if want.search(os.path.basename(t.get("command", [""])[0]))]
 print("^(" + "|".join(re.escape(n) for n in names) + ")$")' "$filter")
   ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1800 -R "$regex"
 else
