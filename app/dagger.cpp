@@ -55,6 +55,8 @@ void add_dagger(CLI::App& root) {
   cmd->add_option("--lr", o.lr, "RMSProp learning rate")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--loss", f->loss, "huber (the paper's) | ce (cross-entropy)")
       ->capture_default_str()->check(CLI::IsMember({"huber", "ce", "cross-entropy"}));
+  cmd->add_flag("--mirror", o.mirror,
+                "Train on states mirrored left-right (turn labels swapped) half of the time; direct oracle only");
   cmd->add_option("--val-fraction", o.val_fraction, "Share of episodes held out for the validation line")
       ->capture_default_str()->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--out", o.out_dir, "Run folder RUN_DIR")->required();

@@ -50,6 +50,9 @@ void add_train(CLI::App& root) {
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--loss", f->loss, "huber (the paper's: softmax vs one-hot, delta 1) | ce (cross-entropy)")
       ->capture_default_str()->check(CLI::IsMember({"huber", "ce", "cross-entropy"}));
+  cmd->add_flag("--mirror", o.mirror,
+                "Show each training state mirrored left-right (turn labels swapped) with probability 1/2 per epoch; "
+                "valid for the direct oracle, whose labels are mirror-symmetric");
   auto* out = cmd->add_option("--out", o.out, "Checkpoint to write (after initialisation and every epoch)");
   cmd->add_option("--resume", o.resume,
                   "Continue this checkpoint where it stopped: flags not given are taken from it; the result "
@@ -81,6 +84,7 @@ void add_train(CLI::App& root) {
       if (!given("--seed")) o.seed = then.seed;
       if (!given("--threads")) o.threads = then.threads;
       if (!given("--loss")) o.loss = then.loss;
+      if (!given("--mirror")) o.mirror = then.mirror;
       if (!given("--out")) o.out = o.resume;
     } else {
       if (data->count() == 0) throw CLI::RequiredError("--data");

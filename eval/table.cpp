@@ -294,6 +294,7 @@ void ExperimentConfig::validate() const {
   if (!(lr > 0) || !std::isfinite(lr)) fail("lr must be a positive number");
   if (loss != "huber" && loss != "cross-entropy") fail("loss must be huber or cross-entropy, not '" + loss + "'");
   if (!(val_fraction >= 0 && val_fraction < 1)) fail("val_fraction must be in [0, 1)");
+  if (mirror && oracle != "direct") fail("mirror needs the direct oracle (the scan oracle's search turns are one-sided)");
   env.validate();
 }
 
@@ -301,7 +302,7 @@ json ExperimentConfig::to_json() const {
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle}, {"batch", batch},
-          {"lr", lr}, {"loss", loss}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
+          {"lr", lr}, {"loss", loss}, {"mirror", mirror}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
 namespace {
@@ -332,7 +333,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   static const std::set<std::string> keys = {"name", "description", "algos", "models", "modes", "rounds",
                                              "episodes_per_round", "epochs", "eval_episodes",
                                              "curve_eval_episodes", "seed", "oracle", "batch", "lr", "loss",
-                                             "val_fraction", "env", "expected_minutes"};
+                                             "mirror", "val_fraction", "env", "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key '" + it.key() + "'");
   try {
@@ -350,6 +351,10 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.batch = integer_key(j, "batch", c.batch);
     c.lr = j.value("lr", c.lr);
     c.loss = j.value("loss", c.loss);
+    if (j.contains("mirror")) {
+      if (!j.at("mirror").is_boolean()) throw std::invalid_argument("experiment config: mirror must be true or false");
+      c.mirror = j.at("mirror").get<bool>();
+    }
     c.val_fraction = j.value("val_fraction", c.val_fraction);
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("experiment config: ") + e.what());

@@ -72,6 +72,7 @@ train::DaggerOptions dagger_options(const ExperimentConfig& c, const std::string
   o.batch = c.batch;
   o.lr = c.lr;
   o.loss = train::parse_loss_kind(c.loss);
+  o.mirror = c.mirror;
   o.val_fraction = c.val_fraction;
   o.threads = threads;
   o.out_dir = run_dir;

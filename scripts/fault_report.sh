@@ -49,8 +49,9 @@ for r in sorted(rows, key=lambda r: (r["kind"], r["target"])):
         print(f"{'':<37}  {json.dumps(r['extra'], sort_keys=True)}")
 lost = sum(r["lost"] for r in rows)
 print()
-print(f"faults injected:    {total(faults)} ({total({'kill -9'})} kill -9 at random moments, "
-      f"{total({'write-error'})} write errors)")
+mid_run = sum(r.get("extra", {}).get("mid_run", 0) for r in rows if r["kind"] == "kill -9")
+print(f"faults injected:    {total(faults)} ({total({'kill -9'})} kill -9 at random moments, {mid_run} of them "
+      f"while the job ran; {total({'write-error'})} write errors)")
 print(f"bad inputs tried:   {total(bad)} (commands run on a damaged file, bad flag or bad config)")
 print(f"concurrent reads:   {total({'concurrent-read'})} (reads of folders and checkpoints while a writer ran)")
 print(f"files checked:      {sum(r['files_checked'] for r in rows)} (intact and whole after the faults)")

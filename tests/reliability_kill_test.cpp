@@ -65,7 +65,7 @@ void expect_nothing_lost(const std::string& dir, const std::map<std::string, Dig
 
 TEST(KillGenerate, EarlierShardsIntactNoPartialShardRerunMatches) {
   Scratch s("kill-generate");
-  const int kEpisodes = 120, kSeed = 21, kKills = 8;
+  const int kEpisodes = 120, kSeed = 21, kKills = 10;
   // The shard an uninterrupted run writes, and one from an earlier run to keep intact.
   const Outcome ref = run(generate_args(s / "ref", kEpisodes, kSeed), s / "ref");
   ASSERT_TRUE(ref.exited(0)) << ref.describe();
@@ -122,7 +122,7 @@ std::vector<std::string> train_args(const std::string& data, const std::string& 
 
 TEST(KillTrain, CheckpointsIntactAndResumeGivesTheSameWeights) {
   Scratch s("kill-train");
-  const int kKills = 7;
+  const int kKills = 9;
   ASSERT_TRUE(run(generate_args(s / "data", 24, 31), s / "gen").exited(0));
   const auto data_before = digest_tree(s / "data");
   const Outcome ref = run(train_args(s / "data", s / "ref.h5"), s / "ref");
@@ -212,7 +212,7 @@ std::map<std::string, Digest> dagger_snapshot(const std::string& run_dir, int* f
 
 TEST(KillDagger, FinishedRoundsIntactAndResumeGivesTheSameFinalWeights) {
   Scratch s("kill-dagger");
-  const int kKills = 7;
+  const int kKills = 9;
   const Outcome ref = run(dagger_args(s / "ref"), s / "ref");
   ASSERT_TRUE(ref.exited(0)) << ref.describe();
   const auto ref_shards = files_ending(s / "ref/data", ".h5");

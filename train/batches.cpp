@@ -121,6 +121,24 @@ std::vector<StateRef> shuffled(const std::vector<StateRef>& states, uint64_t see
   return out;
 }
 
+std::vector<uint8_t> mirror_plan(size_t count, uint64_t seed, int epoch) {
+  uint64_t x = seed ^ 0x6d6972726f72ull;  // "mirror"
+  splitmix64(x);
+  x += static_cast<uint64_t>(epoch) * 0x9E3779B97F4A7C15ull;
+  Random rng(splitmix64(x));
+  std::vector<uint8_t> plan(count);
+  for (auto& m : plan) m = static_cast<uint8_t>(rng.below(2));
+  return plan;
+}
+
+void mirror_frame(uint8_t* hwc, int height, int width) {
+  for (int y = 0; y < height; ++y) {
+    uint8_t* row = hwc + static_cast<size_t>(y) * width * 3;
+    for (int a = 0, b = width - 1; a < b; ++a, --b)
+      for (int c = 0; c < 3; ++c) std::swap(row[3 * a + c], row[3 * b + c]);
+  }
+}
+
 void frame_to_chw(const uint8_t* hwc, int height, int width, float* chw) {
   const size_t plane = static_cast<size_t>(height) * width;
   constexpr float scale = 1.0f / 255.0f;
@@ -140,9 +158,17 @@ void frame_to_float(const uint8_t* hwc, size_t n, float* out) {
 }
 
 BatchStream::BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch,
-                         FrameLayout layout)
-    : data_(data), states_(std::move(states)), batch_size_(batch_size), layout_(layout), prefetch_(prefetch) {
+                         FrameLayout layout, std::vector<uint8_t> mirrored)
+    : data_(data),
+      states_(std::move(states)),
+      mirrored_(std::move(mirrored)),
+      batch_size_(batch_size),
+      layout_(layout),
+      prefetch_(prefetch) {
   if (batch_size <= 0) throw std::invalid_argument("batch size must be positive");
+  if (!mirrored_.empty() && mirrored_.size() != states_.size())
+    throw std::invalid_argument("mirror flags: " + std::to_string(mirrored_.size()) + " for " +
+                                std::to_string(states_.size()) + " states");
   if (prefetch_ && num_batches() > 0) worker_ = std::thread([this] { produce(); });
 }
 
@@ -177,6 +203,8 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
     const StateRef ref = b.states[i];
     const auto& shard = data_.shards()[ref.shard];
     shard.read_frame(ref.row, frame.data());
+    const bool mirrored = !mirrored_.empty() && mirrored_[begin + i];
+    if (mirrored) mirror_frame(frame.data(), h, w);
     float* image = b.images.data() + static_cast<size_t>(i) * frame_bytes;
     if (layout_ == FrameLayout::chw) frame_to_chw(frame.data(), h, w, image);
     else frame_to_float(frame.data(), frame_bytes, image);
@@ -184,7 +212,7 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
     if (step.oracle_action > 2)
       throw dataset::DatasetError(shard.path() + ": step " + std::to_string(ref.row) + " has oracle action " +
                                   std::to_string(step.oracle_action));
-    b.labels[i] = step.oracle_action;
+    b.labels[i] = mirrored ? mirror_label(step.oracle_action) : step.oracle_action;
     const auto& tokens = data_.episode(ref).tokens;
     b.tokens[i].assign(tokens.begin(), tokens.end());
   }

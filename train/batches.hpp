@@ -62,6 +62,15 @@ DataSplit split_by_episode(const TrainingData& data, double validation_fraction,
 // an epoch's order depends only on these (exact resume needs no RNG state beyond them).
 std::vector<StateRef> shuffled(const std::vector<StateRef>& states, uint64_t seed, int epoch);
 
+// Which of an epoch's `count` training samples are shown mirrored (1) or as recorded (0):
+// a fair coin per position, seeded by (seed, epoch), so resume needs no state beyond them.
+std::vector<uint8_t> mirror_plan(size_t count, uint64_t seed, int epoch);
+
+// The world and the direct oracle are symmetric under a left-right mirror: the mirrored
+// frame of a state is labelled with the other turn. In place on one uint8 HWC frame.
+void mirror_frame(uint8_t* hwc, int height, int width);
+inline int mirror_label(int action) { return action == 0 ? 1 : action == 1 ? 0 : action; }
+
 // One minibatch, ready for the networks.
 struct Batch {
   int size = 0;
@@ -85,8 +94,10 @@ void frame_to_float(const uint8_t* hwc, size_t n, float* out);
 // thread-safe, so other readers of the same shards may run meanwhile).
 class BatchStream {
  public:
+  // `mirrored`, when not empty, has one entry per state: 1 shows that state mirrored
+  // (frame flipped left-right, turn labels swapped; see mirror_frame).
   BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch = true,
-              FrameLayout layout = FrameLayout::hwc);
+              FrameLayout layout = FrameLayout::hwc, std::vector<uint8_t> mirrored = {});
   ~BatchStream();
   BatchStream(const BatchStream&) = delete;
   BatchStream& operator=(const BatchStream&) = delete;
@@ -102,6 +113,7 @@ class BatchStream {
 
   const TrainingData& data_;
   std::vector<StateRef> states_;
+  std::vector<uint8_t> mirrored_;  // empty, or one flag per state
   int batch_size_;
   FrameLayout layout_;
   size_t next_index_ = 0;  // next batch handed out

@@ -148,6 +148,8 @@ void DaggerOptions::validate() const {
   require(batch >= 1, "--batch must be at least 1");
   require(std::isfinite(lr) && lr > 0, "--lr must be a positive number");
   require(std::isfinite(val_fraction) && val_fraction >= 0 && val_fraction < 1, "--val-fraction must be in [0, 1)");
+  require(!mirror || oracle == "direct",
+          "--mirror needs the direct oracle: the scan oracle always turns left to search, which a mirror would contradict");
   require(threads >= 0, "--threads must be at least 0 (0: every core)");
   require(!out_dir.empty(), "no run folder given (--out)");
   env.validate();
@@ -157,7 +159,7 @@ json DaggerOptions::to_json() const {
   return {{"algo", algo_name(algo)}, {"model", model_kind_name(model)}, {"mode", to_string(mode)},
           {"rounds", rounds}, {"episodes_per_round", episodes_per_round}, {"epochs", epochs},
           {"seed", seed}, {"oracle", oracle}, {"env", env.to_json()}, {"batch", batch}, {"lr", lr},
-          {"loss", loss_kind_name(loss)}, {"val_fraction", val_fraction}};
+          {"loss", loss_kind_name(loss)}, {"mirror", mirror}, {"val_fraction", val_fraction}};
 }
 
 json to_json(const RoundRecord& r) {
@@ -292,6 +294,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
       t.batch = o.batch;
       t.lr = o.lr;
       t.loss = o.loss;
+      t.mirror = o.mirror;
       t.val_fraction = o.val_fraction;
       t.seed = o.seed;
       t.threads = o.threads;

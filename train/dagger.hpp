@@ -52,6 +52,7 @@ struct DaggerOptions {
   int batch = 32;
   double lr = 7e-4;
   LossKind loss = LossKind::huber;
+  bool mirror = false;             // mirrored training states (TrainOptions::mirror); direct oracle only
   double val_fraction = 0.05;      // episodes held out of training for the validation line
   int threads = 0;                 // 0: every core (results are reproducible per thread count)
   std::string out_dir;             // RUN_DIR

@@ -167,6 +167,7 @@ void require_same_run(const std::string& path, const TrainOptions& now, const Tr
   differs("--centered", now.centered ? "true" : "false", then.centered ? "true" : "false");
   differs("--val-fraction", num(now.val_fraction), num(then.val_fraction));
   differs("--loss", loss_kind_name(now.loss), loss_kind_name(then.loss));
+  differs("--mirror", now.mirror ? "true" : "false", then.mirror ? "true" : "false");
 }
 
 uint64_t init_seed(uint64_t seed) {
@@ -204,6 +205,7 @@ std::string TrainOptions::to_json() const {
                {"seed", seed},
                {"threads", threads},
                {"loss", loss_kind_name(loss)},
+               {"mirror", mirror},
                {"warm_start", warm_start}})
       .dump();
 }
@@ -226,6 +228,7 @@ TrainOptions TrainOptions::from_json(const std::string& text) {
     if (j.contains("seed")) o.seed = j["seed"].get<uint64_t>();
     if (j.contains("threads")) o.threads = j["threads"].get<int>();
     if (j.contains("loss")) o.loss = parse_loss_kind(j["loss"].get<std::string>());
+    if (j.contains("mirror")) o.mirror = j["mirror"].get<bool>();
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("training config: ") + e.what());
   }
@@ -329,7 +332,8 @@ TrainResult train(const TrainOptions& options) {
     double loss_sum = 0;
     size_t samples = 0;
     {  // The stream's reader thread ends with this scope.
-      BatchStream stream(data, shuffled(split.train, options.seed, epoch), batch, options.prefetch);
+      BatchStream stream(data, shuffled(split.train, options.seed, epoch), batch, options.prefetch, FrameLayout::hwc,
+                         options.mirror ? mirror_plan(split.train.size(), options.seed, epoch) : std::vector<uint8_t>{});
       const size_t batches = stream.num_batches();
       Batch b;
       for (size_t i = 0; stream.next(b); ++i) {

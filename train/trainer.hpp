@@ -29,6 +29,10 @@ struct TrainOptions {
   uint64_t seed = 1;         // initial weights, validation split, shuffles
   int threads = 0;           // 0: every core
   LossKind loss = LossKind::huber;
+  // Show each training sample mirrored left-right (turn labels swapped) with probability
+  // 1/2 per epoch: the world and the direct oracle are mirror-symmetric, so this doubles
+  // the distinct states seen. Validation is never mirrored.
+  bool mirror = false;
   std::string out;           // checkpoint written at the end of every epoch (required)
   std::string resume;        // continue this checkpoint: weights, optimiser, epoch, history
   std::string warm_start;    // start from this checkpoint's weights (and optimiser state),
