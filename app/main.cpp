@@ -8,6 +8,7 @@
 #include <map>
 
 #include "app/command.hpp"
+#include "dataset/error_text.hpp"
 
 namespace raygate::app {
 namespace {
@@ -86,10 +87,10 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return root.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "raygate: error: %s\n", raygate::app::parse_error_message(root, e).c_str());
+    std::fprintf(stderr, "raygate: error: %s\n", raygate::one_line(raygate::app::parse_error_message(root, e)).c_str());
     return e.get_exit_code() ? e.get_exit_code() : 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "raygate: error: %s\n", e.what());
+    std::fprintf(stderr, "raygate: error: %s\n", raygate::one_line(e.what()).c_str());
     return 1;
   }
   return 0;

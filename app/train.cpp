@@ -69,7 +69,12 @@ void add_train(CLI::App& root) {
     if (!o.resume.empty()) {
       // Flags not given continue the checkpoint's run.
       const train::Checkpoint header = train::load_checkpoint_header(o.resume);
-      const train::TrainOptions then = train::TrainOptions::from_json(header.train_config_json);
+      train::TrainOptions then;
+      try {  // the stored options are input too: a bad one is named with its file
+        then = train::TrainOptions::from_json(header.train_config_json);
+      } catch (const std::exception& e) {
+        throw train::CheckpointError(o.resume + ": " + e.what());
+      }
       auto given = [&](const char* flag) { return cmd->count(flag) > 0; };
       if (!given("--data")) o.data = then.data;
       if (!given("--model")) o.model = then.model;

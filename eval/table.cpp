@@ -15,6 +15,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dataset/error_text.hpp"
 #include "eval/plot.hpp"
 
 namespace raygate::eval {
@@ -271,13 +272,13 @@ void write_table(const std::string& dir, const TableResult& t) {
 // Presets.
 
 void ExperimentConfig::validate() const {
-  auto fail = [&](const std::string& what) { throw std::invalid_argument("experiment '" + name + "': " + what); };
+  auto fail = [&](const std::string& what) { throw std::invalid_argument("experiment " + quoted(name) + ": " + what); };
   auto check_members = [&](const char* key, const std::vector<std::string>& v, std::set<std::string> allowed) {
     if (v.empty()) fail(std::string(key) + " is empty");
     std::set<std::string> seen;
     for (const std::string& s : v) {
-      if (!allowed.count(s)) fail(std::string(key) + " has unknown value '" + s + "'");
-      if (!seen.insert(s).second) fail(std::string(key) + " lists '" + s + "' twice");
+      if (!allowed.count(s)) fail(std::string(key) + " has unknown value " + quoted(s));
+      if (!seen.insert(s).second) fail(std::string(key) + " lists " + quoted(s) + " twice");
     }
   };
   check_members("algos", algos, {"bc", "dagger"});
@@ -289,10 +290,10 @@ void ExperimentConfig::validate() const {
   if (eval_episodes < 1) fail("eval_episodes must be at least 1");
   if (curve_eval_episodes < 0) fail("curve_eval_episodes must not be negative");
   if (seed >= (uint64_t{1} << 32)) fail("seed must be below 2^32");
-  if (oracle != "direct" && oracle != "scan") fail("oracle must be direct or scan, not '" + oracle + "'");
+  if (oracle != "direct" && oracle != "scan") fail("oracle must be direct or scan, not " + quoted(oracle));
   if (batch < 1) fail("batch must be at least 1");
   if (!(lr > 0) || !std::isfinite(lr)) fail("lr must be a positive number");
-  if (loss != "huber" && loss != "cross-entropy") fail("loss must be huber or cross-entropy, not '" + loss + "'");
+  if (loss != "huber" && loss != "cross-entropy") fail("loss must be huber or cross-entropy, not " + quoted(loss));
   if (!(val_fraction >= 0 && val_fraction < 1)) fail("val_fraction must be in [0, 1)");
   if (mirror && oracle != "direct") fail("mirror needs the direct oracle (the scan oracle's search turns are one-sided)");
   env.validate();
@@ -335,7 +336,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
                                              "curve_eval_episodes", "seed", "oracle", "batch", "lr", "loss",
                                              "mirror", "val_fraction", "env", "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
-    if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key '" + it.key() + "'");
+    if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key " + quoted(it.key()));
   try {
     c.name = j.value("name", c.name);
     c.algos = j.value("algos", c.algos);

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "data/embedded.hpp"
+#include "dataset/error_text.hpp"
 
 namespace raygate {
 namespace {
@@ -42,7 +43,7 @@ ObjectType parse_type(const std::string& s) {
   if (s == "keycard") return ObjectType::Keycard;
   if (s == "skullkey") return ObjectType::Skullkey;
   if (s == "armor") return ObjectType::Armor;
-  throw std::runtime_error("unknown object type '" + s + "'");
+  throw std::runtime_error("unknown object type " + quoted(s));
 }
 
 std::optional<Colour> colour_word(const std::string& s) {
@@ -81,7 +82,7 @@ const char* to_string(Split s) { return s == Split::Train ? "train" : "test"; }
 Split parse_split(const std::string& s) {
   if (s == "train") return Split::Train;
   if (s == "test") return Split::Test;
-  throw std::runtime_error("unknown split '" + s + "' (expected train or test)");
+  throw std::runtime_error("unknown split " + quoted(s) + " (expected train or test)");
 }
 
 Description Catalog::parse_description(const std::string& phrase) {

@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "dataset/error_text.hpp"
+
 namespace raygate {
 namespace {
 
@@ -71,7 +73,7 @@ EnvConfig EnvConfig::from_json(const nlohmann::json& j) {
     else if (key == "height") integer(c.height);
     else if (key == "eye_height") number(c.eye_height);
     else if (key == "wall_height") number(c.wall_height);
-    else throw std::invalid_argument("invalid config: unknown key '" + key + "'");
+    else throw std::invalid_argument("invalid config: unknown key " + quoted(key));
   }
   c.validate();
   return c;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "dataset/error_text.hpp"
 #include "generator/random.hpp"
 
 namespace raygate {
@@ -95,7 +96,7 @@ Mode parse_mode(const std::string& s) {
   if (s == "easy") return Mode::Easy;
   if (s == "medium") return Mode::Medium;
   if (s == "hard") return Mode::Hard;
-  throw std::runtime_error("unknown mode '" + s + "' (expected easy, medium or hard)");
+  throw std::runtime_error("unknown mode " + quoted(s) + " (expected easy, medium or hard)");
 }
 
 std::vector<int> possible_targets(const Instruction& instruction, const Catalog& catalog) {

@@ -31,7 +31,7 @@ for t in "${TARGETS[@]}"; do mkdir -p "$CORPUS/$t"; done
 # Seeds: real layouts to start from (kept between runs, so the corpora grow).
 [ -d "$CORPUS/shard_reader" ] && "$BUILD/make_shard_seeds" "$CORPUS/shard_reader" >/dev/null
 [ -d "$CORPUS/env_config" ] && cp -n fuzz/seeds/env_config/*.json "$CORPUS/env_config/"
-[ -d "$CORPUS/experiment_config" ] && cp -n data/experiments/*.json "$CORPUS/experiment_config/"
+[ -d "$CORPUS/experiment_config" ] && cp -n data/experiments/*.json fuzz/seeds/experiment_config/*.json "$CORPUS/experiment_config/"
 [ -d "$CORPUS/train_config" ] && cp -n fuzz/seeds/train_config/*.json "$CORPUS/train_config/"
 
 export RAYGATE_FUZZ_TMP=${RAYGATE_FUZZ_TMP:-/dev/shm}

@@ -377,8 +377,13 @@ TEST(BadCheckpoints, OtherModelOrImageSizeIsOneLine) {
   const std::string no_optimizer = s / "no-optimizer.h5";
   fs::copy_file(in.ga, no_optimizer);
   edit_hdf5(no_optimizer, [](hid_t f) { delete_object(f, "optimizer"); });
+  // Stored training options with a line break in a value (found by fuzz/fuzz_train_config).
+  const std::string newline_option = s / "newline-option.h5";
+  fs::copy_file(in.ga, newline_option);
+  edit_hdf5(newline_option, [](hid_t f) { put_string_attribute(f, "train_config", R"({"loss": "cross-\ntropy"})"); });
   const std::vector<Case> cases{
       {{"train", "--resume", no_optimizer, "--quiet"}, {no_optimizer}},
+      {{"train", "--resume", newline_option, "--quiet"}, {newline_option, "'cross-\\ntropy'"}},
       {{"train", "--resume", in.concat, "--model", "ga", "--quiet"}, {in.concat, "concat"}},
       {{"train", "--warm-start", in.concat, "--model", "ga", "--data", in.data, "--epochs", "1", "--out", s / "w1.h5",
         "--quiet"},
@@ -609,6 +614,7 @@ TEST(BadConfig, EnvironmentJsonIsOneLine) {
       {"huge-number", R"({"step_length": 1e400})"},
       {"null-value", R"({"room_size": null})"},
       {"int-overflow", R"({"width": 4294967376})"},
+      {"newline-in-key", R"({"wid\nth": 80})"},
       {"empty-file", ""},
   };
   std::vector<FlagCase> cases;
@@ -643,6 +649,8 @@ TEST(BadConfig, ExperimentPresetIsOneLine) {
       {"fractional-epochs", R"({"name": "x", "epochs": 2.5})"},
       {"negative-seed", R"({"name": "x", "seed": -1})"},
       {"bad-env", R"({"name": "x", "env": {"width": -1}})"},
+      {"newline-in-name", R"({"name": "a\nb", "rounds": 0})"},
+      {"newline-in-mode", R"({"name": "x", "modes": ["ea\nsy"]})"},
       {"empty-file", ""},
   };
   std::vector<FlagCase> cases;

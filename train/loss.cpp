@@ -3,12 +3,14 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "dataset/error_text.hpp"
+
 namespace raygate::train {
 
 LossKind parse_loss_kind(const std::string& name) {
   if (name == "huber") return LossKind::huber;
   if (name == "cross-entropy" || name == "cross_entropy") return LossKind::cross_entropy;
-  throw std::runtime_error("unknown loss '" + name + "' (expected huber or cross-entropy)");
+  throw std::runtime_error("unknown loss " + quoted(name) + " (expected huber or cross-entropy)");
 }
 
 std::string loss_kind_name(LossKind kind) { return kind == LossKind::huber ? "huber" : "cross-entropy"; }

@@ -8,6 +8,7 @@
 
 #include <omp.h>
 
+#include "dataset/error_text.hpp"
 #include "generator/random.hpp"
 #include "train/nn/concat.hpp"
 #include "train/nn/flatten.hpp"
@@ -22,7 +23,7 @@ namespace raygate::train {
 ModelKind parse_model_kind(const std::string& name) {
   if (name == "ga" || name == "gated-attention" || name == "gated_attention") return ModelKind::gated_attention;
   if (name == "concat") return ModelKind::concat;
-  throw std::runtime_error("unknown model '" + name + "' (expected ga or concat)");
+  throw std::runtime_error("unknown model " + quoted(name) + " (expected ga or concat)");
 }
 
 std::string model_kind_name(ModelKind kind) { return kind == ModelKind::gated_attention ? "ga" : "concat"; }
