@@ -150,8 +150,14 @@ TEST(KillTrain, CheckpointsIntactAndResumeGivesTheSameWeights) {
     Digest ckpt_before;
     if (fs::exists(ckpt)) {
       try {
-        ckpt_before = digest(ckpt);
-        epoch_before = train::load_checkpoint_header(ckpt).epoch;
+        // Digest and epoch of the same file: the trainer may rename a newer one into place
+        // between the two reads (then the pair would not match any one file), so read the
+        // digest again and retry until it did not change.
+        for (bool same = false; !same;) {
+          ckpt_before = digest(ckpt);
+          epoch_before = train::load_checkpoint_header(ckpt).epoch;
+          same = digest(ckpt) == ckpt_before;
+        }
       } catch (const std::exception& e) {
         ADD_FAILURE() << "a reader saw a partial checkpoint while training ran: " << e.what();
       }
