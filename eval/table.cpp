@@ -15,6 +15,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dataset/atomic_file.hpp"
 #include "dataset/error_text.hpp"
 #include "eval/plot.hpp"
 
@@ -121,27 +122,6 @@ std::vector<std::pair<std::string, std::string>> rows_of(const TableResult& t) {
   return rows;
 }
 
-void write_atomically(const fs::path& path, const std::string& content) {
-  fs::path tmp = path;
-  tmp += ".tmp-" + std::to_string(getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << content;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw std::runtime_error("cannot write " + path.string());
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot write " + path.string() + ": " + ec.message());
-  }
-}
-
 }  // namespace
 
 std::string to_markdown(const TableResult& t) {
@@ -244,9 +224,9 @@ json to_json(const TableResult& t) {
 
 void write_table(const std::string& dir, const TableResult& t) {
   fs::create_directories(dir);
-  write_atomically(fs::path(dir) / "accuracy.md", to_markdown(t));
-  write_atomically(fs::path(dir) / "accuracy.csv", to_csv(t));
-  write_atomically(fs::path(dir) / "accuracy.json", to_json(t).dump(2) + "\n");
+  dataset::write_file_atomically(fs::path(dir) / "accuracy.md", to_markdown(t));
+  dataset::write_file_atomically(fs::path(dir) / "accuracy.csv", to_csv(t));
+  dataset::write_file_atomically(fs::path(dir) / "accuracy.json", to_json(t).dump(2) + "\n");
 
   std::vector<Series> series;
   for (auto& [algo, model] : rows_of(t))

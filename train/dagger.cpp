@@ -2,9 +2,6 @@
 // makes every finished round durable.
 #include "train/dagger.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +10,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "dataset/atomic_file.hpp"
 #include "dataset/shard.hpp"
 #include "generator/recorder.hpp"
 #include "generator/seeds.hpp"
@@ -42,52 +40,6 @@ std::string fixed(double v, int decimals) {
   return b;
 }
 
-void fsync_path(const fs::path& p, int flags) {
-  int fd = ::open(p.c_str(), flags);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
-}
-
-// A temporary sibling, fsync, rename over `path`, fsync of the folder: a reader sees the old
-// file or the new one, never half of one.
-void write_atomically(const fs::path& path, const std::string& content) {
-  fs::path tmp = path;
-  tmp += ".tmp-" + std::to_string(getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << content;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw std::runtime_error("cannot write " + path.string());
-    }
-  }
-  fsync_path(tmp, O_RDONLY);
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot write " + path.string() + ": " + ec.message());
-  }
-  fsync_path(path.parent_path().empty() ? fs::path(".") : path.parent_path(), O_RDONLY | O_DIRECTORY);
-}
-
-void copy_atomically(const fs::path& from, const fs::path& to) {
-  fs::path tmp = to;
-  tmp += ".tmp-" + std::to_string(getpid());
-  std::error_code ec;
-  fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
-  if (!ec) fs::rename(tmp, to, ec);
-  if (ec) {
-    fs::remove(tmp);
-    throw std::runtime_error("cannot write " + to.string() + ": " + ec.message());
-  }
-  fsync_path(to.parent_path(), O_RDONLY | O_DIRECTORY);
-}
-
 fs::path state_path(const std::string& run_dir) { return fs::path(run_dir) / "state.json"; }
 fs::path round_checkpoint(const std::string& run_dir, int r) {
   return fs::path(run_dir) / ("round-" + std::to_string(r) + ".h5");
@@ -110,8 +62,8 @@ void write_state(const DaggerOptions& o, const std::vector<RoundRecord>& rounds,
   for (const RoundRecord& r : rounds) records.push_back(to_json(r));
   json state = {{"format", kStateFormat}, {"options", o.to_json()}, {"rounds", records}, {"finished", finished}};
   // curve.json first: once state.json lists a round, the curve has it too.
-  write_atomically(fs::path(o.out_dir) / "curve.json", curve_json(rounds).dump(2) + "\n");
-  write_atomically(state_path(o.out_dir), state.dump(2) + "\n");
+  dataset::write_file_atomically(fs::path(o.out_dir) / "curve.json", curve_json(rounds).dump(2) + "\n");
+  dataset::write_file_atomically(state_path(o.out_dir), state.dump(2) + "\n");
 }
 
 }  // namespace
@@ -325,7 +277,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
         rec.samples_per_second = tr.epochs.back().samples_per_second;
       }
       fs::rename(partial, rec.checkpoint);
-      fsync_path(run_dir, O_RDONLY | O_DIRECTORY);
+      dataset::sync_folder(run_dir);
     } else {
       const Checkpoint header = load_checkpoint_header(rec.checkpoint);
       const json state = json::parse(header.trainer_state_json, nullptr, false);
@@ -351,12 +303,12 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
 
     // 5. The round is durable.
     result.rounds.push_back(rec);
-    if (r == o.rounds) copy_atomically(rec.checkpoint, final_path);
+    if (r == o.rounds) dataset::copy_file_atomically(rec.checkpoint, final_path);
     write_state(o, result.rounds, r == o.rounds);
     say(o.progress, head + ": done in " + fixed(rec.seconds, 1) + " s");
   }
   if (o.rounds == result.resumed_from && !fs::exists(final_path)) {  // killed between state and copy
-    copy_atomically(result.rounds.back().checkpoint, final_path);
+    dataset::copy_file_atomically(result.rounds.back().checkpoint, final_path);
     write_state(o, result.rounds, true);
   }
   result.final_checkpoint = final_path;
