@@ -52,7 +52,13 @@ TEST(WriteBench, RealFramesCompressFastAndSmall) {
   std::printf("%s%s\n", r.to_text().c_str(), r.to_json().dump().c_str());
   EXPECT_LE(r.disk_ratio, 0.30);
   EXPECT_LE(r.compress_ratio, 0.30);
+#if defined(__SANITIZE_ADDRESS__)
+  // Under scripts/sanitize.sh our encoder is instrumented and the system libdeflate is
+  // not: the speed ratio says nothing there.
+  std::printf("sanitizer build: speed ratio not checked\n");
+#else
   EXPECT_GT(r.compress_mb_per_s_per_core, 1.5 * r.libdeflate_mb_per_s_per_core);
+#endif
   EXPECT_EQ(r.frames, frames.size() / (size_t(config.height) * config.width * 3));
 }
 

@@ -5,7 +5,7 @@
 // run (identical arrays; identical weights and optimiser state).
 //
 // The kill moments are stratified over the measured length of an uninterrupted run:
-// kill i of n waits T * (i + u_i) / n with u_i from a fixed-seed generator, so every phase
+// kill i of n waits T * (i + u_i) / n with u_i from a fixed-seed generator (KillSchedule), so every phase
 // (start-up, writing, committing, between epochs and rounds) is hit, reproducibly up to the
 // machine's timing.
 #include <gtest/gtest.h>
@@ -22,14 +22,24 @@ namespace {
 constexpr const char* kWidth = "80";   // about the smallest frame the networks take (44x44)
 constexpr const char* kHeight = "48";
 
-// Delay of kill i of n over a run of `seconds`.
-std::vector<double> kill_delays(int n, double seconds, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  std::vector<double> out;
-  for (int i = 0; i < n; ++i) out.push_back(seconds * (i + u(rng)) / n);
-  return out;
-}
+// Kill i of n waits T * (i + u_i) / n. T starts as the reference run's length and drops to
+// that of any run that ended before its kill: on a loaded machine (or under the sanitizers)
+// the reference can take twice as long as the runs after it, and the later kills would
+// all land after the end.
+class KillSchedule {
+ public:
+  KillSchedule(int n, double seconds, uint32_t seed) : seconds_(seconds) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int i = 0; i < n; ++i) fractions_.push_back((i + u(rng)) / n);
+  }
+  double delay(int i) const { return seconds_ * fractions_[size_t(i)]; }
+  void ended_before_its_kill(double seconds) { seconds_ = std::min(seconds_, seconds); }
+
+ private:
+  double seconds_;
+  std::vector<double> fractions_;
+};
 
 std::vector<std::string> generate_args(const std::string& out, int episodes, int seed) {
   return {"generate", "--mode", "medium", "--episodes", std::to_string(episodes), "--seed", std::to_string(seed),
@@ -76,20 +86,21 @@ TEST(KillGenerate, EarlierShardsIntactNoPartialShardRerunMatches) {
   const std::string earlier = files_ending(s / "earlier", ".h5").at(0);
 
   KillTally tally;
-  const auto delays = kill_delays(kKills, ref.seconds, 1001);
+  KillSchedule schedule(kKills, ref.seconds, 1001);
   for (int i = 0; i < kKills; ++i) {
-    SCOPED_TRACE("kill " + std::to_string(i) + " after " + std::to_string(delays[i]) + " s");
+    SCOPED_TRACE("kill " + std::to_string(i) + " after " + std::to_string(schedule.delay(i)) + " s");
     const std::string dir = s / ("k" + std::to_string(i));
     fs::create_directories(dir);
     fs::copy_file(earlier, dir + "/" + fs::path(earlier).filename().string());
     const auto before = digest_tree(dir);
 
     Child child(generate_args(dir, kEpisodes, kSeed), s / ("k" + std::to_string(i)));
-    sleep_unless_finished(child, delays[i]);
+    sleep_unless_finished(child, schedule.delay(i));
     const bool had_temp = !files_containing(dir, ".tmp-").empty();
     child.kill9();
     const Outcome killed = child.wait();
     const bool done = killed.signal != SIGKILL;  // it may end between the last look and the kill
+    if (done) schedule.ended_before_its_kill(killed.seconds);
     ++tally.kills;
     tally.mid_run += !done;
     const bool committed = fs::exists(dir + "/" + shard_name);
@@ -134,16 +145,16 @@ TEST(KillTrain, CheckpointsIntactAndResumeGivesTheSameWeights) {
                   .exited(0));
 
   KillTally tally;
-  const auto delays = kill_delays(kKills, ref.seconds, 2002);
+  KillSchedule schedule(kKills, ref.seconds, 2002);
   for (int i = 0; i < kKills; ++i) {
-    SCOPED_TRACE("kill " + std::to_string(i) + " after " + std::to_string(delays[i]) + " s");
+    SCOPED_TRACE("kill " + std::to_string(i) + " after " + std::to_string(schedule.delay(i)) + " s");
     const std::string dir = s / ("k" + std::to_string(i)), ckpt = dir + "/ckpt.h5";
     fs::create_directories(dir);
     fs::copy_file(s / "earlier.h5", dir + "/earlier.h5");
     auto before = digest_tree(dir);
 
     Child child(train_args(s / "data", ckpt), dir + "-train");
-    sleep_unless_finished(child, delays[i]);
+    sleep_unless_finished(child, schedule.delay(i));
     // The checkpoint as it is just before the kill: it must survive, or be replaced by a
     // later whole one.
     int epoch_before = -1;
@@ -165,6 +176,7 @@ TEST(KillTrain, CheckpointsIntactAndResumeGivesTheSameWeights) {
     child.kill9();
     const Outcome killed = child.wait();
     const bool done = killed.signal != SIGKILL;  // it may end between the last look and the kill
+    if (done) schedule.ended_before_its_kill(killed.seconds);
     ++tally.kills;
     tally.mid_run += !done;
     ++tally.phases[done ? "after exit" : epoch_before < 0 ? "before the first checkpoint"
@@ -225,12 +237,12 @@ TEST(KillDagger, FinishedRoundsIntactAndResumeGivesTheSameFinalWeights) {
   ASSERT_EQ(ref_shards.size(), 3u);
 
   KillTally tally;
-  const auto delays = kill_delays(kKills, ref.seconds, 3003);
+  KillSchedule schedule(kKills, ref.seconds, 3003);
   for (int i = 0; i < kKills; ++i) {
-    SCOPED_TRACE("kill " + std::to_string(i) + " after " + std::to_string(delays[i]) + " s");
+    SCOPED_TRACE("kill " + std::to_string(i) + " after " + std::to_string(schedule.delay(i)) + " s");
     const std::string dir = s / ("k" + std::to_string(i));
     Child child(dagger_args(dir), dir + "-dagger");
-    sleep_unless_finished(child, delays[i]);
+    sleep_unless_finished(child, schedule.delay(i));
     int finished = 0;
     std::map<std::string, Digest> before;
     try {
@@ -241,6 +253,7 @@ TEST(KillDagger, FinishedRoundsIntactAndResumeGivesTheSameFinalWeights) {
     child.kill9();
     const Outcome killed = child.wait();
     const bool done = killed.signal != SIGKILL;  // it may end between the last look and the kill
+    if (done) schedule.ended_before_its_kill(killed.seconds);
     ++tally.kills;
     tally.mid_run += !done;
     ++tally.phases[done ? "after exit" : "after " + std::to_string(finished) + " finished rounds"];
