@@ -15,6 +15,7 @@
 #include "generator/episode.hpp"
 #include "generator/seeds.hpp"
 #include "generator/world.hpp"
+#include "oracle/demonstrations.hpp"
 #include "oracle/oracle.hpp"
 #include "train/batches.hpp"
 #include "train/checkpoint.hpp"
@@ -192,6 +193,31 @@ TEST_F(MirrorTraining, ChangesTheRunButStaysDeterministicAndResumable) {
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("--mirror"), std::string::npos) << e.what();
   }
+}
+
+TEST_F(MirrorTraining, RefusesDataLabelledByTheScanOracle) {
+  GenerateOptions g;
+  g.config.width = 64;
+  g.config.height = 48;
+  g.episodes = 4;
+  g.seed = 2;
+  g.threads = 1;
+  g.oracle = "scan";
+  g.out_dir = (dir_ / "scan").string();
+  const std::string shard = generate_shard(g).shard;
+  train::TrainOptions o = options("scan.h5");
+  o.data = {g.out_dir};
+  try {
+    train::train(o);
+    FAIL() << "mirrored training on scan-oracle data was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()), shard + ": labelled by oracle-scan, whose labels are not mirror-symmetric: "
+                                             "--mirror needs the direct oracle's data");
+  }
+  EXPECT_FALSE(fs::exists(o.out));
+  o.mirror = false;  // without the mirror the same data trains
+  o.epochs = 1;
+  EXPECT_NO_THROW(train::train(o));
 }
 
 }  // namespace

@@ -235,6 +235,25 @@ TrainOptions TrainOptions::from_json(const std::string& text) {
   return o;
 }
 
+namespace {
+
+// Mirroring is a true demonstration only for the direct oracle's labels; a shard records
+// which oracle labelled it (config "generation.oracle").
+void require_mirror_symmetric_labels(const TrainingData& data) {
+  for (const auto& shard : data.shards()) {
+    const json config = json::parse(shard.meta().config_json, nullptr, false);
+    const json* oracle = nullptr;
+    if (config.is_object() && config.contains("generation") && config["generation"].is_object() &&
+        config["generation"].contains("oracle"))
+      oracle = &config["generation"]["oracle"];
+    if (oracle && oracle->is_string() && oracle->get<std::string>() != "oracle-direct")
+      throw std::invalid_argument(shard.path() + ": labelled by " + oracle->get<std::string>() +
+                                  ", whose labels are not mirror-symmetric: --mirror needs the direct oracle's data");
+  }
+}
+
+}  // namespace
+
 TrainResult train(const TrainOptions& options) {
   options.validate();
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -242,6 +261,7 @@ TrainResult train(const TrainOptions& options) {
   Progress progress(options.progress);
 
   TrainingData data(options.data);
+  if (options.mirror) require_mirror_symmetric_labels(data);
   const DataSplit split = split_by_episode(data, options.val_fraction, options.seed);
   if (split.train.empty())
     throw std::invalid_argument("no training states: " + std::to_string(data.num_states()) + " states in " +
