@@ -158,6 +158,10 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_THROW(ExperimentConfig::from_json({{"modes", {"easy", "extreme"}}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"epoch", 3}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"lr", -1}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"mirror", "yes"}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"mirror", true}, {"oracle", "scan"}}), std::invalid_argument);
+  EXPECT_TRUE(ExperimentConfig::from_json({{"mirror", true}}).mirror);
+  EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).mirror);
   EXPECT_THROW(ExperimentConfig::load("/nonexistent/x.json"), std::runtime_error);
   ExperimentConfig c = ExperimentConfig::from_json({{"env", {{"width", 75}, {"height", 42}}}, {"rounds", 2}});
   EXPECT_EQ(c.env.width, 75);
