@@ -32,7 +32,9 @@ TEST(ProbeTest, RecoversTheInformativeDimension) {
   EXPECT_EQ(fit.samples, n);
   // The informative weight dominates every other one.
   for (int d = 0; d < dims; ++d)
-    if (d != informative) EXPECT_LT(std::abs(fit.weights[d]), 0.5 * std::abs(fit.weights[informative])) << d;
+    if (d != informative) {
+      EXPECT_LT(std::abs(fit.weights[d]), 0.5 * std::abs(fit.weights[informative])) << d;
+    }
 }
 
 TEST(ProbeTest, NegativeDimensionGetsNegativeWeight) {

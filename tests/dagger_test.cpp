@@ -130,13 +130,19 @@ TEST_F(DaggerTest, DaggerRoundsRecordBetaAndWhoActed) {
       const bool oracle_acts = mixture_coin(shard.episodes()[s.episode].seed, s.step) < betas[i];
       EXPECT_EQ(s.actor, static_cast<uint8_t>(oracle_acts ? dataset::Actor::Oracle : dataset::Actor::Learner));
       (s.actor == static_cast<uint8_t>(dataset::Actor::Oracle) ? oracle : learner) += 1;
-      if (s.actor == static_cast<uint8_t>(dataset::Actor::Oracle)) EXPECT_EQ(s.action, s.oracle_action);
+      if (s.actor == static_cast<uint8_t>(dataset::Actor::Oracle)) {
+        EXPECT_EQ(s.action, s.oracle_action);
+      }
     }
     EXPECT_EQ(oracle, rec.oracle_steps);
     EXPECT_EQ(learner, rec.learner_steps);
     EXPECT_EQ(oracle + learner, shard.num_steps());
-    if (round == 1) EXPECT_EQ(learner, 0u);
-    if (round == 3) EXPECT_EQ(oracle, 0u);
+    if (round == 1) {
+      EXPECT_EQ(learner, 0u);
+    }
+    if (round == 3) {
+      EXPECT_EQ(oracle, 0u);
+    }
     if (round == 2) {  // beta 0.5: a share within 4 standard deviations
       const double n = static_cast<double>(oracle + learner);
       EXPECT_NEAR(oracle / n, 0.5, 4 * std::sqrt(0.25 / n));

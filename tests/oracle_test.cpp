@@ -1,8 +1,7 @@
 // The oracle: the paper's turning rule in free space, never a wrong object, accuracy per
-// mode and variant, the scan variant's fixed turn out of view, and its cost per call.
+// mode and variant, and the scan variant's fixed turn out of view (its cost per call:
+// `raygate bench generate`, "render + oracle").
 #include <gtest/gtest.h>
-
-#include <time.h>
 
 #include <cmath>
 
@@ -193,36 +192,6 @@ INSTANTIATE_TEST_SUITE_P(
     [](const auto& info) {
       return std::string(to_string(info.param.variant)) + "_" + to_string(info.param.mode);
     });
-
-double thread_seconds() {
-  timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return t.tv_sec + t.tv_nsec * 1e-9;
-}
-
-TEST(Oracle, CostsWellUnderTenMicrosecondsPerCall) {
-#ifndef NDEBUG
-  GTEST_SKIP() << "timing is meaningful in Release builds only";
-#endif
-  const EnvConfig config;
-  for (OracleVariant v : {OracleVariant::Direct, OracleVariant::Scan}) {
-    const Oracle oracle(config, v);
-    long calls = 0;
-    double seconds = 0;
-    for (int i = 0; i < 400; ++i) {
-      const Episode e = make_episode(config, Mode::Hard, Split::Train, episode_seed(SeedStream::Train, 9, i));
-      AgentState s = initial_state(e);
-      while (!s.done()) {
-        const double t = thread_seconds();  // CPU time: other processes on the machine do not count
-        const Action a = oracle.action(e, s);
-        seconds += thread_seconds() - t;
-        ++calls;
-        step(config, e, s, a);
-      }
-    }
-    EXPECT_LT(seconds / calls, 10e-6) << to_string(v) << ": " << seconds / calls * 1e6 << " us per call";
-  }
-}
 
 }  // namespace
 }  // namespace raygate

@@ -82,9 +82,10 @@ void expect_same_traces(const std::vector<EpisodeTrace>& a, const std::vector<Ep
       ASSERT_EQ(a[i].steps[s].pose.heading, b[i].steps[s].pose.heading) << what;
     }
     ASSERT_EQ(a[i].frame_bytes, b[i].frame_bytes);
-    if (a[i].frame_bytes)
+    if (a[i].frame_bytes) {
       ASSERT_EQ(0, std::memcmp(a[i].frames.get(), b[i].frames.get(), a[i].steps.size() * a[i].frame_bytes))
           << what << " frames of episode " << i;
+    }
     ASSERT_EQ(a[i].compressed.size(), b[i].compressed.size());
     for (size_t s = 0; s < a[i].compressed.size(); ++s) ASSERT_EQ(a[i].compressed[s].bytes, b[i].compressed[s].bytes);
   }
