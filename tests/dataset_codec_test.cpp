@@ -101,7 +101,9 @@ TEST(RasterDeflate, DecodesExactlyWithLibdeflateAndHdf5OnAdversarialInputs) {
       ++compressed;
       EXPECT_LT(stream.size(), in.size());
       ASSERT_TRUE(libdeflate_decodes(stream, in)) << "case " << t << ", " << n << " bytes, kind " << t % 6;
-      if (t % 10 == 0) ASSERT_EQ(hdf5_decode(stream, in.size()), in) << "case " << t;
+      if (t % 10 == 0) {
+        ASSERT_EQ(hdf5_decode(stream, in.size()), in) << "case " << t;
+      }
       ASSERT_EQ(encode(in, px, row, coding, false), stream) << "SIMD and portable paths differ, case " << t;
     }
   }
@@ -127,7 +129,7 @@ TEST(RasterDeflate, SkewedFrequenciesGetLengthLimitedCodes) {
 }
 
 TEST(RasterDeflate, FramesRoundTripAndPathsAgree) {
-  for (const auto [h, w] : {std::pair{168, 300}, {42, 75}, {7, 5}, {1, 1000}, {300, 2}}) {
+  for (const auto& [h, w] : {std::pair{168, 300}, {42, 75}, {7, 5}, {1, 1000}, {300, 2}}) {
     std::vector<uint8_t> frame(size_t(h) * w * 3);
     synthetic_frame(frame.data(), h, w, 17);
     for (const RasterCoding coding : kCodings) {
@@ -164,7 +166,9 @@ TEST(RasterDeflate, FlatAndNoiseInputs) {
   for (size_t i = 30000; i < stripes.size(); i += 4) stripes[i] ^= 0x55;  // breaks every match after 3 bytes
   for (const RasterCoding coding : kCodings) {
     const auto s = encode(stripes, 1, 30000, coding);
-    if (!s.empty()) EXPECT_TRUE(libdeflate_decodes(s, stripes));
+    if (!s.empty()) {
+      EXPECT_TRUE(libdeflate_decodes(s, stripes));
+    }
   }
 }
 

@@ -388,7 +388,7 @@ TEST_F(TrainerTest, TrainingCheckpointsHoldOptimizerStateUnderTheSameNames) {
   train(o);
   h5::File f = h5::File::open_read(path("c.h5"));
   EXPECT_EQ(f.group_names("optimizer"), (std::vector<std::string>{"grad_avg", "momentum_buffer", "square_avg"}));
-  for (const std::string& kind : {"grad_avg", "momentum_buffer", "square_avg"}) {
+  for (const std::string kind : {"grad_avg", "momentum_buffer", "square_avg"}) {
     EXPECT_EQ(f.shape_of("optimizer/" + kind + "/conv1.weight"), f.shape_of("conv1.weight"));
     EXPECT_EQ(f.shape_of("optimizer/" + kind + "/policy.bias"), f.shape_of("policy.bias"));
   }
