@@ -9,6 +9,7 @@
 #include <fstream>
 #include <functional>
 
+#include "tests/scratch_test.hpp"
 #include "generator/catalog.hpp"
 #include "train/checkpoint.hpp"
 
@@ -17,17 +18,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class CheckpointTest : public ::testing::Test {
+class CheckpointTest : public ScratchTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("raygate_ckpt_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
+  CheckpointTest() : ScratchTest("ckpt") {}
 };
 
 Checkpoint small_checkpoint() {

@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/scratch_test.hpp"
 #include "dataset/shard.hpp"
 #include "generator/mixture_policy.hpp"
 #include "generator/seeds.hpp"
@@ -28,16 +29,9 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-class DaggerTest : public ::testing::Test {
+class DaggerTest : public ScratchTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("raygate_dagger_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  DaggerTest() : ScratchTest("dagger") {}
 
   // Small enough to run in seconds: 48x64 frames (the convs' near-minimum), few episodes.
   DaggerOptions tiny(ImitationAlgo algo, const std::string& out) const {
@@ -57,7 +51,6 @@ class DaggerTest : public ::testing::Test {
     o.progress = false;
     return o;
   }
-  fs::path dir_;
 };
 
 json read_json(const fs::path& p) {

@@ -21,6 +21,7 @@
 #include "train/checkpoint.hpp"
 #include "train/dagger.hpp"
 #include "train/trainer.hpp"
+#include "tests/scratch_test.hpp"
 
 namespace raygate {
 namespace {
@@ -114,16 +115,13 @@ TEST(Mirror, ThePlanIsAFairCoinFixedBySeedAndEpoch) {
   EXPECT_NEAR(static_cast<double>(ones), 5000.0, 4 * 50.0);  // 4 standard deviations
 }
 
-class MirrorTraining : public ::testing::Test {
+class MirrorTraining : public ScratchTest {
  protected:
+  MirrorTraining() : ScratchTest("mirror") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("raygate_mirror_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    ScratchTest::SetUp();
     bench::write_synthetic_shard((dir_ / "d").string(), "shard-0", bench::SyntheticDataOptions{6, 6, 48, 64, 1});
   }
-  void TearDown() override { fs::remove_all(dir_); }
   train::TrainOptions options(const std::string& out) const {
     train::TrainOptions o;
     o.data = {(dir_ / "d").string()};
@@ -138,7 +136,6 @@ class MirrorTraining : public ::testing::Test {
     o.mirror = true;
     return o;
   }
-  fs::path dir_;
 };
 
 TEST_F(MirrorTraining, BatchesShowFlaggedStatesMirroredWithSwappedTurns) {

@@ -15,6 +15,7 @@
 #include <set>
 #include <sstream>
 
+#include "tests/scratch_test.hpp"
 #include "bench/train_memory_bench.hpp"
 #include "generator/catalog.hpp"
 #include "generator/episode.hpp"
@@ -33,16 +34,9 @@ namespace fs = std::filesystem;
 
 constexpr int kH = 48, kW = 64;
 
-class TrainerTest : public ::testing::Test {
+class TrainerTest : public ScratchTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("raygate_trainer_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  TrainerTest() : ScratchTest("trainer") {}
 
   // A dataset folder with `shards` shards of `episodes` x `steps` states.
   std::string dataset(const std::string& name, int shards = 1, int episodes = 6, int steps = 6, int h = kH,
@@ -70,7 +64,6 @@ class TrainerTest : public ::testing::Test {
     o.progress = false;
     return o;
   }
-  fs::path dir_;
 };
 
 std::string error_of(const std::function<void()>& f) {

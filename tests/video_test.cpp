@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "tests/scratch_test.hpp"
 #include "eval/accuracy.hpp"
 #include "eval/video.hpp"
 #include "oracle/oracle.hpp"
@@ -19,17 +20,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class VideoTest : public ::testing::Test {
+class VideoTest : public ScratchTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("raygate_video_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
+  VideoTest() : ScratchTest("video") {}
 };
 
 // A fake frame source: frame i is a grey level that encodes i, with a white bar at row i.
