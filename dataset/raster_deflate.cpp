@@ -433,6 +433,22 @@ size_t raster_deflate_bound(size_t n) { return n + 8; }
 
 namespace {
 
+// The zlib stream around a deflate block: two header bytes, and the big-endian Adler-32 of
+// the input after the block (written at out + pos; returns the stream's length).
+void put_zlib_header(uint8_t* out) {
+  out[0] = 0x78;  // deflate, 32 KiB window
+  out[1] = 0x01;  // fastest level; (0x78 * 256 + 0x01) % 31 == 0
+}
+
+size_t put_zlib_trailer(const uint8_t* in, size_t n, uint8_t* out, size_t pos) {
+  const uint32_t adler = libdeflate_adler32(1, in, n);
+  out[pos++] = uint8_t(adler >> 24);
+  out[pos++] = uint8_t(adler >> 16);
+  out[pos++] = uint8_t(adler >> 8);
+  out[pos++] = uint8_t(adler);
+  return pos;
+}
+
 size_t encode(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes, uint8_t* out, size_t capacity,
               bool simd) {
   if (n < 16 || pixel_bytes == 0 || pixel_bytes > kWindow || capacity < n) return 0;
@@ -507,8 +523,7 @@ size_t encode(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes,
   const size_t size = 2 + (bits + 7) / 8 + 4;
   if (size >= n || size + 8 > capacity) return 0;  // 8: BitWriter slack
 
-  out[0] = 0x78;  // deflate, 32 KiB window
-  out[1] = 0x01;  // fastest level; (0x78 * 256 + 0x01) % 31 == 0
+  put_zlib_header(out);
   BitWriter w{out + 2};
   w.add(1, 1);  // final block
   w.add(2, 2);  // dynamic Huffman
@@ -568,12 +583,7 @@ size_t encode(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes,
   w.add(lit.codes[kEndOfBlock], lit.lengths[kEndOfBlock]);
   w.finish();
   size_t pos = 2 + w.pos;
-  const uint32_t adler = libdeflate_adler32(1, in, n);
-  out[pos++] = uint8_t(adler >> 24);
-  out[pos++] = uint8_t(adler >> 16);
-  out[pos++] = uint8_t(adler >> 8);
-  out[pos++] = uint8_t(adler);
-  return pos;
+  return put_zlib_trailer(in, n, out, pos);
 }
 
 size_t encode_fixed(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_bytes, uint8_t* out, size_t capacity,
@@ -581,8 +591,7 @@ size_t encode_fixed(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_
   if (n < 64 || pixel_bytes == 0 || pixel_bytes > kWindow || capacity < n + 8) return 0;
   const size_t d1 = pixel_bytes;
   const size_t d2 = row_bytes > d1 && row_bytes <= kWindow ? row_bytes : 0;
-  out[0] = 0x78;
-  out[1] = 0x01;
+  put_zlib_header(out);
   FixedCoder coder{in, BitWriter{out + 2}, {}, {}, n - 48};
   for (int far = 0; far < 2; ++far) {
     const Coded c = distance_code(far && d2 ? d2 : d1);
@@ -597,12 +606,7 @@ size_t encode_fixed(const uint8_t* in, size_t n, size_t pixel_bytes, size_t row_
   coder.w.finish();
   size_t pos = 2 + coder.w.pos;
   if (pos + 4 >= n) return 0;
-  const uint32_t adler = libdeflate_adler32(1, in, n);
-  out[pos++] = uint8_t(adler >> 24);
-  out[pos++] = uint8_t(adler >> 16);
-  out[pos++] = uint8_t(adler >> 8);
-  out[pos++] = uint8_t(adler);
-  return pos;
+  return put_zlib_trailer(in, n, out, pos);
 }
 
 }  // namespace
