@@ -1,7 +1,9 @@
 #include "eval/accuracy.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -52,13 +54,33 @@ AccuracyReport summarize(const std::vector<EpisodeResult>& results, const std::s
   return r;
 }
 
+std::vector<TypeScore> score_by_target_type(const std::vector<EpisodeResult>& results, const EpisodeSource& source,
+                                            const Catalog& catalog) {
+  const ObjectType types[] = {ObjectType::Torch, ObjectType::Pillar, ObjectType::Keycard, ObjectType::Skullkey,
+                              ObjectType::Armor};
+  std::vector<TypeScore> scores;
+  for (ObjectType t : types) scores.push_back({to_string(t), 0, 0});
+  for (size_t i = 0; i < results.size(); ++i) {
+    const ObjectType t = catalog.object(source(i).target().object_id).type;
+    TypeScore& s = scores[static_cast<size_t>(std::find(std::begin(types), std::end(types), t) - std::begin(types))];
+    s.episodes += 1;
+    s.successes += results[i].outcome == Outcome::Success;
+  }
+  return scores;
+}
+
 nlohmann::json AccuracyReport::to_json() const {
+  nlohmann::json types = nlohmann::json::object();
+  for (const TypeScore& s : by_target_type)
+    types[s.type] = {{"episodes", s.episodes},
+                     {"successes", s.successes},
+                     {"accuracy", s.episodes ? double(s.successes) / double(s.episodes) : 0.0}};
   return {{"accuracy", accuracy},       {"ci_low", ci_low},
           {"ci_high", ci_high},         {"episodes", episodes},
           {"successes", successes},     {"mean_length", mean_length},
           {"wrong_object_rate", wrong_object_rate}, {"timeout_rate", timeout_rate},
           {"mode", mode},               {"split", split},
-          {"policy", policy}};
+          {"policy", policy},           {"by_target_type", types}};
 }
 
 std::string AccuracyReport::to_text() const {
@@ -71,7 +93,17 @@ std::string AccuracyReport::to_text() const {
                 policy.c_str(), mode.c_str(), split.c_str(), split == "train" ? "MT" : "ZSL",
                 static_cast<unsigned long long>(episodes), accuracy, ci_low, ci_high, mean_length,
                 wrong_object_rate, timeout_rate);
-  return b;
+  std::string text = b;
+  if (!by_target_type.empty()) {
+    text += "accuracy by target type:";
+    for (const TypeScore& s : by_target_type) {
+      std::snprintf(b, sizeof b, " %s %llu/%llu", s.type.c_str(), static_cast<unsigned long long>(s.successes),
+                    static_cast<unsigned long long>(s.episodes));
+      text += b;
+    }
+    text += "\n";
+  }
+  return text;
 }
 
 AccuracyReport evaluate_accuracy(const EvalOptions& o, Policy& policy, RolloutSink* sink, bool record_frames) {
@@ -87,8 +119,11 @@ AccuracyReport evaluate_accuracy(const EvalOptions& o, Policy& policy, RolloutSi
   ro.parallelism = o.parallelism;
   ro.record_steps = sink != nullptr;
   ro.record_frames = sink != nullptr && record_frames;
-  const auto results = run_rollouts(o.config, o.episodes, eval_episodes(o), policies, ro, sink);
-  return summarize(results, policy.name(), o.mode, o.split);
+  const EpisodeSource source = eval_episodes(o);
+  const auto results = run_rollouts(o.config, o.episodes, source, policies, ro, sink);
+  AccuracyReport report = summarize(results, policy.name(), o.mode, o.split);
+  report.by_target_type = score_by_target_type(results, source);
+  return report;
 }
 
 }  // namespace raygate

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "generator/catalog.hpp"
 #include "generator/rollout.hpp"
 #include "generator/seeds.hpp"
 
@@ -39,21 +40,34 @@ struct EvalOptions {
 // The evaluation episodes: index i -> make_episode(mode, split, episode_seed(eval_stream(split), seed, i)).
 EpisodeSource eval_episodes(const EvalOptions& options);
 
+// Episodes and successes among those whose correct object is of one type: where the failures
+// concentrate (e.g. keycards and skullkeys, a few pixels wide at the start of an episode).
+struct TypeScore {
+  std::string type;  // torch, pillar, keycard, skullkey, armor
+  uint64_t episodes = 0, successes = 0;
+};
+
 struct AccuracyReport {
   std::string policy, mode, split;
   uint64_t episodes = 0, successes = 0, wrong_object = 0, timeouts = 0;
   double accuracy = 0, ci_low = 0, ci_high = 0;
   double mean_length = 0;  // actions per episode, over all episodes
   double wrong_object_rate = 0, timeout_rate = 0;
+  std::vector<TypeScore> by_target_type;  // filled by evaluate_accuracy, in catalog type order
 
   // {"accuracy", "ci_low", "ci_high", "episodes", "mean_length", "wrong_object_rate",
-  //  "timeout_rate", "mode", "split", "policy", ...}
+  //  "timeout_rate", "mode", "split", "policy", "by_target_type": {type: {episodes, successes,
+  //  accuracy}}, ...}
   nlohmann::json to_json() const;
   std::string to_text() const;  // a few readable lines
 };
 
 AccuracyReport summarize(const std::vector<EpisodeResult>& results, const std::string& policy, Mode mode,
                          Split split);
+
+// Per target type, over the episodes `source` made (results[i] is episode source(i)).
+std::vector<TypeScore> score_by_target_type(const std::vector<EpisodeResult>& results, const EpisodeSource& source,
+                                            const Catalog& catalog = Catalog::standard());
 
 // Runs the policy greedily on options.episodes evaluation episodes. `sink`, when given,
 // receives every episode (with steps; with frames when `record_frames`), e.g. for videos.

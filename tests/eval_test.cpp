@@ -93,6 +93,43 @@ TEST(Eval, ReportCountsEndingsAndLengths) {
   EXPECT_EQ(j.at("split"), "test");
 }
 
+TEST(Eval, ScoresByTheTargetsType) {
+  const Catalog& catalog = Catalog::standard();
+  const int keycard = catalog.find_instruction("keycard").id, pillar = catalog.find_instruction("red pillar").id;
+  // Episodes 0 and 1 ask for a keycard, 2 for a pillar.
+  const EpisodeSource source = [&](size_t i) {
+    return make_episode(EnvConfig{}, Mode::Easy, Split::Train, 100 + i, i < 2 ? keycard : pillar);
+  };
+  const std::vector<EpisodeResult> results = {
+      {Outcome::Success, 4, 0}, {Outcome::WrongObject, 3, 1}, {Outcome::Timeout, 30, -1}};
+  const std::vector<TypeScore> s = score_by_target_type(results, source);
+  ASSERT_EQ(s.size(), 5u);
+  EXPECT_EQ(s[0].type, "torch");
+  EXPECT_EQ(s[2].type, "keycard");
+  EXPECT_EQ(s[2].episodes, 2u);
+  EXPECT_EQ(s[2].successes, 1u);
+  EXPECT_EQ(s[1].type, "pillar");
+  EXPECT_EQ(s[1].episodes, 1u);
+  EXPECT_EQ(s[1].successes, 0u);
+  EXPECT_EQ(s[0].episodes + s[3].episodes + s[4].episodes, 0u);
+
+  // Through evaluate_accuracy: the counts add up, every type is asked for, the oracle never fails.
+  Oracle oracle(EnvConfig{});
+  EvalOptions o;
+  o.episodes = 300;
+  const AccuracyReport r = evaluate_accuracy(o, oracle);
+  ASSERT_EQ(r.by_target_type.size(), 5u);
+  uint64_t episodes = 0;
+  for (const TypeScore& t : r.by_target_type) {
+    EXPECT_GT(t.episodes, 10u) << t.type;
+    EXPECT_EQ(t.successes, t.episodes) << t.type;
+    episodes += t.episodes;
+  }
+  EXPECT_EQ(episodes, 300u);
+  EXPECT_EQ(r.to_json().at("by_target_type").at("skullkey").at("accuracy"), 1.0);
+  EXPECT_NE(r.to_text().find("accuracy by target type: torch "), std::string::npos);
+}
+
 TEST(Eval, SameResultForAnyThreadCount) {
   Oracle oracle(EnvConfig{}, OracleVariant::Scan);
   EvalOptions o;
