@@ -154,6 +154,16 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
     EXPECT_EQ(c.algos.size(), 2u);
     EXPECT_EQ(c.models.size(), 2u);
   }
+  // The README reads the small table as the full table's easy column: same settings, same seeds.
+  const std::string dir = std::string(RAYGATE_SOURCE_DIR) + "/data/experiments/";
+  ExperimentConfig small = ExperimentConfig::load(dir + "small.json");
+  ExperimentConfig full = ExperimentConfig::load(dir + "full.json");
+  EXPECT_EQ(small.modes, std::vector<std::string>{"easy"});
+  EXPECT_EQ(full.modes, (std::vector<std::string>{"easy", "medium", "hard"}));
+  full.name = small.name;
+  full.modes = small.modes;
+  EXPECT_EQ(full.to_json(), small.to_json());
+
   EXPECT_THROW(ExperimentConfig::from_json({{"rounds", 0}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"modes", {"easy", "extreme"}}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"epoch", 3}}), std::invalid_argument);
