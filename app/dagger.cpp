@@ -57,6 +57,10 @@ void add_dagger(CLI::App& root) {
       ->capture_default_str()->check(CLI::IsMember({"huber", "ce", "cross-entropy"}));
   cmd->add_flag("--mirror", o.mirror,
                 "Train on states mirrored left-right (turn labels swapped) half of the time; direct oracle only");
+  cmd->add_option("--relabel", o.relabel,
+                  "Share of training states shown, per epoch, with another training instruction that picks out one "
+                  "object of the scene, labelled with the oracle's action towards that object (0: none)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--val-fraction", o.val_fraction, "Share of episodes held out for the validation line")
       ->capture_default_str()->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--out", o.out_dir, "Run folder RUN_DIR")->required();

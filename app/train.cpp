@@ -53,6 +53,10 @@ void add_train(CLI::App& root) {
   cmd->add_flag("--mirror", o.mirror,
                 "Show each training state mirrored left-right (turn labels swapped) with probability 1/2 per epoch; "
                 "valid for the direct oracle, whose labels are mirror-symmetric");
+  cmd->add_option("--relabel", o.relabel,
+                  "Share of training states shown, per epoch, with another training instruction that picks out one "
+                  "object of the scene, labelled with the oracle's action towards that object (0: none)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   auto* out = cmd->add_option("--out", o.out, "Checkpoint to write (after initialisation and every epoch)");
   cmd->add_option("--resume", o.resume,
                   "Continue this checkpoint where it stopped: flags not given are taken from it; the result "
@@ -90,6 +94,7 @@ void add_train(CLI::App& root) {
       if (!given("--threads")) o.threads = then.threads;
       if (!given("--loss")) o.loss = then.loss;
       if (!given("--mirror")) o.mirror = then.mirror;
+      if (!given("--relabel")) o.relabel = then.relabel;
       if (!given("--out")) o.out = o.resume;
     } else {
       if (data->count() == 0) throw CLI::RequiredError("--data");

@@ -275,6 +275,7 @@ void ExperimentConfig::validate() const {
   if (!(lr > 0) || !std::isfinite(lr)) fail("lr must be a positive number");
   if (loss != "huber" && loss != "cross-entropy") fail("loss must be huber or cross-entropy, not " + quoted(loss));
   if (!(val_fraction >= 0 && val_fraction < 1)) fail("val_fraction must be in [0, 1)");
+  if (!(relabel >= 0 && relabel <= 1)) fail("relabel must be in [0, 1]");
   if (mirror && oracle != "direct") fail("mirror needs the direct oracle (the scan oracle's search turns are one-sided)");
   env.validate();
 }
@@ -283,7 +284,8 @@ json ExperimentConfig::to_json() const {
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle}, {"batch", batch},
-          {"lr", lr}, {"loss", loss}, {"mirror", mirror}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
+          {"lr", lr}, {"loss", loss}, {"mirror", mirror}, {"relabel", relabel}, {"val_fraction", val_fraction},
+          {"env", env.to_json()}};
 }
 
 namespace {
@@ -314,7 +316,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   static const std::set<std::string> keys = {"name", "description", "algos", "models", "modes", "rounds",
                                              "episodes_per_round", "epochs", "eval_episodes",
                                              "curve_eval_episodes", "seed", "oracle", "batch", "lr", "loss",
-                                             "mirror", "val_fraction", "env", "expected_minutes"};
+                                             "mirror", "relabel", "val_fraction", "env", "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key " + quoted(it.key()));
   try {
@@ -337,6 +339,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
       c.mirror = j.at("mirror").get<bool>();
     }
     c.val_fraction = j.value("val_fraction", c.val_fraction);
+    c.relabel = j.value("relabel", c.relabel);
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("experiment config: ") + e.what());
   }

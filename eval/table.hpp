@@ -88,6 +88,7 @@ struct ExperimentConfig {
   double lr = 7e-4;
   std::string loss = "huber";
   bool mirror = false;            // mirrored training states (direct oracle only)
+  double relabel = 0;             // share of training states relabelled with other objects
   double val_fraction = 0.05;     // episodes held out of each round's training (validation line)
   EnvConfig env;                  // image size etc.; default: the paper's 300x168
 

@@ -6,8 +6,10 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "generator/catalog.hpp"
 #include "generator/random.hpp"
 #include "train/model_state.hpp"
+#include "train/relabel.hpp"
 
 namespace raygate::train {
 namespace {
@@ -158,16 +160,22 @@ void frame_to_float(const uint8_t* hwc, size_t n, float* out) {
 }
 
 BatchStream::BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch,
-                         FrameLayout layout, std::vector<uint8_t> mirrored)
+                         FrameLayout layout, std::vector<uint8_t> mirrored, const Relabels* relabels,
+                         std::vector<uint32_t> relabel_choice)
     : data_(data),
       states_(std::move(states)),
       mirrored_(std::move(mirrored)),
+      relabels_(relabels),
+      relabel_choice_(std::move(relabel_choice)),
       batch_size_(batch_size),
       layout_(layout),
       prefetch_(prefetch) {
   if (batch_size <= 0) throw std::invalid_argument("batch size must be positive");
   if (!mirrored_.empty() && mirrored_.size() != states_.size())
     throw std::invalid_argument("mirror flags: " + std::to_string(mirrored_.size()) + " for " +
+                                std::to_string(states_.size()) + " states");
+  if (relabels_ && relabel_choice_.size() != states_.size())
+    throw std::invalid_argument("relabel draws: " + std::to_string(relabel_choice_.size()) + " for " +
                                 std::to_string(states_.size()) + " states");
   if (prefetch_ && num_batches() > 0) worker_ = std::thread([this] { produce(); });
 }
@@ -212,9 +220,16 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
     if (step.oracle_action > 2)
       throw dataset::DatasetError(shard.path() + ": step " + std::to_string(ref.row) + " has oracle action " +
                                   std::to_string(step.oracle_action));
-    b.labels[i] = mirrored ? mirror_label(step.oracle_action) : step.oracle_action;
-    const auto& tokens = data_.episode(ref).tokens;
-    b.tokens[i].assign(tokens.begin(), tokens.end());
+    int label = step.oracle_action;
+    if (relabels_) {
+      const RelabelChoice& c = relabels_->choices(ref).at(relabel_choice_[begin + i]);
+      label = c.label;
+      b.tokens[i] = Catalog::standard().instruction(c.instruction_id).tokens;
+    } else {
+      const auto& tokens = data_.episode(ref).tokens;
+      b.tokens[i].assign(tokens.begin(), tokens.end());
+    }
+    b.labels[i] = mirrored ? mirror_label(label) : label;
   }
 }
 

@@ -18,6 +18,8 @@
 
 namespace raygate::train {
 
+class Relabels;
+
 // One recorded state: shard number (index into TrainingData::shards()) and row in it.
 struct StateRef {
   uint32_t shard = 0;
@@ -95,9 +97,12 @@ void frame_to_float(const uint8_t* hwc, size_t n, float* out);
 class BatchStream {
  public:
   // `mirrored`, when not empty, has one entry per state: 1 shows that state mirrored
-  // (frame flipped left-right, turn labels swapped; see mirror_frame).
+  // (frame flipped left-right, turn labels swapped; see mirror_frame). `relabels`, when
+  // given, comes with one choice per state (relabel_plan): state i is shown with the
+  // instruction and label of its choice relabel_choice[i] (0: the recorded ones).
   BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch = true,
-              FrameLayout layout = FrameLayout::hwc, std::vector<uint8_t> mirrored = {});
+              FrameLayout layout = FrameLayout::hwc, std::vector<uint8_t> mirrored = {},
+              const Relabels* relabels = nullptr, std::vector<uint32_t> relabel_choice = {});
   ~BatchStream();
   BatchStream(const BatchStream&) = delete;
   BatchStream& operator=(const BatchStream&) = delete;
@@ -114,6 +119,8 @@ class BatchStream {
   const TrainingData& data_;
   std::vector<StateRef> states_;
   std::vector<uint8_t> mirrored_;  // empty, or one flag per state
+  const Relabels* relabels_;       // null, or the choices shown by relabel_choice_
+  std::vector<uint32_t> relabel_choice_;
   int batch_size_;
   FrameLayout layout_;
   size_t next_index_ = 0;  // next batch handed out

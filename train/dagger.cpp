@@ -102,16 +102,20 @@ void DaggerOptions::validate() const {
   require(std::isfinite(val_fraction) && val_fraction >= 0 && val_fraction < 1, "--val-fraction must be in [0, 1)");
   require(!mirror || oracle == "direct",
           "--mirror needs the direct oracle: the scan oracle always turns left to search, which a mirror would contradict");
+  require(std::isfinite(relabel) && relabel >= 0 && relabel <= 1, "--relabel must be in [0, 1]");
   require(threads >= 0, "--threads must be at least 0 (0: every core)");
   require(!out_dir.empty(), "no run folder given (--out)");
   env.validate();
 }
 
 json DaggerOptions::to_json() const {
-  return {{"algo", algo_name(algo)}, {"model", model_kind_name(model)}, {"mode", to_string(mode)},
+  json j = {{"algo", algo_name(algo)}, {"model", model_kind_name(model)}, {"mode", to_string(mode)},
           {"rounds", rounds}, {"episodes_per_round", episodes_per_round}, {"epochs", epochs},
           {"seed", seed}, {"oracle", oracle}, {"env", env.to_json()}, {"batch", batch}, {"lr", lr},
           {"loss", loss_kind_name(loss)}, {"mirror", mirror}, {"val_fraction", val_fraction}};
+  // Recorded only when used, so that run folders of earlier versions still resume.
+  if (relabel > 0) j["relabel"] = relabel;
+  return j;
 }
 
 json to_json(const RoundRecord& r) {
@@ -247,6 +251,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
       t.lr = o.lr;
       t.loss = o.loss;
       t.mirror = o.mirror;
+      t.relabel = o.relabel;
       t.val_fraction = o.val_fraction;
       t.seed = o.seed;
       t.threads = o.threads;

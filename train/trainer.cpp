@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -16,6 +17,7 @@
 #include "train/checkpoint.hpp"
 #include "train/model_state.hpp"
 #include "train/nn/threads.hpp"
+#include "train/relabel.hpp"
 
 namespace raygate::train {
 namespace {
@@ -168,6 +170,7 @@ void require_same_run(const std::string& path, const TrainOptions& now, const Tr
   differs("--val-fraction", num(now.val_fraction), num(then.val_fraction));
   differs("--loss", loss_kind_name(now.loss), loss_kind_name(then.loss));
   differs("--mirror", now.mirror ? "true" : "false", then.mirror ? "true" : "false");
+  differs("--relabel", num(now.relabel), num(then.relabel));
 }
 
 uint64_t init_seed(uint64_t seed) {
@@ -187,6 +190,7 @@ void TrainOptions::validate() const {
   require(std::isfinite(momentum) && momentum >= 0, "--momentum must be at least 0");
   require(std::isfinite(val_fraction) && val_fraction >= 0 && val_fraction < 1, "--val-fraction must be in [0, 1)");
   require(threads >= 0, "--threads must be at least 0 (0: every core)");
+  require(std::isfinite(relabel) && relabel >= 0 && relabel <= 1, "--relabel must be in [0, 1]");
   require(!out.empty(), "no output checkpoint (--out)");
   require(resume.empty() || warm_start.empty(), "give --resume or --warm-start, not both");
 }
@@ -206,6 +210,7 @@ std::string TrainOptions::to_json() const {
                {"threads", threads},
                {"loss", loss_kind_name(loss)},
                {"mirror", mirror},
+               {"relabel", relabel},
                {"warm_start", warm_start}})
       .dump();
 }
@@ -229,6 +234,7 @@ TrainOptions TrainOptions::from_json(const std::string& text) {
     if (j.contains("threads")) o.threads = j["threads"].get<int>();
     if (j.contains("loss")) o.loss = parse_loss_kind(j["loss"].get<std::string>());
     if (j.contains("mirror")) o.mirror = j["mirror"].get<bool>();
+    if (j.contains("relabel")) o.relabel = j["relabel"].get<double>();
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("training config: ") + e.what());
   }
@@ -263,6 +269,16 @@ TrainResult train(const TrainOptions& options) {
   TrainingData data(options.data);
   if (options.mirror) require_mirror_symmetric_labels(data);
   const DataSplit split = split_by_episode(data, options.val_fraction, options.seed);
+  std::unique_ptr<Relabels> relabels;
+  if (options.relabel > 0) {
+    const auto t0 = Clock::now();
+    relabels = std::make_unique<Relabels>(data, threads);
+    char line[160];
+    std::snprintf(line, sizeof line, "relabelled %zu states: %.2f (instruction, action) choices per state, %s",
+                  data.num_states(), relabels->mean_choices(),
+                  duration_text(std::chrono::duration<double>(Clock::now() - t0).count()).c_str());
+    progress.line(line);
+  }
   if (split.train.empty())
     throw std::invalid_argument("no training states: " + std::to_string(data.num_states()) + " states in " +
                                 std::to_string(data.num_episodes()) + " episodes, validation fraction " +
@@ -352,8 +368,12 @@ TrainResult train(const TrainOptions& options) {
     double loss_sum = 0;
     size_t samples = 0;
     {  // The stream's reader thread ends with this scope.
-      BatchStream stream(data, shuffled(split.train, options.seed, epoch), batch, options.prefetch, FrameLayout::hwc,
-                         options.mirror ? mirror_plan(split.train.size(), options.seed, epoch) : std::vector<uint8_t>{});
+      std::vector<StateRef> order = shuffled(split.train, options.seed, epoch);
+      std::vector<uint32_t> choice =
+          relabels ? relabel_plan(*relabels, order, options.relabel, options.seed, epoch) : std::vector<uint32_t>{};
+      BatchStream stream(data, std::move(order), batch, options.prefetch, FrameLayout::hwc,
+                         options.mirror ? mirror_plan(split.train.size(), options.seed, epoch) : std::vector<uint8_t>{},
+                         relabels.get(), std::move(choice));
       const size_t batches = stream.num_batches();
       Batch b;
       for (size_t i = 0; stream.next(b); ++i) {

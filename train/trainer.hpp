@@ -33,6 +33,11 @@ struct TrainOptions {
   // 1/2 per epoch: the world and the direct oracle are mirror-symmetric, so this doubles
   // the distinct states seen. Validation is never mirrored.
   bool mirror = false;
+  // The share of training samples shown, per epoch, with another of the training
+  // instructions that pick out one object of their scene and the oracle's action towards
+  // that object, drawn at random (train/relabel.hpp); 0: none. Validation keeps the
+  // recorded instruction and label.
+  double relabel = 0;
   std::string out;           // checkpoint written at the end of every epoch (required)
   std::string resume;        // continue this checkpoint: weights, optimiser, epoch, history
   std::string warm_start;    // start from this checkpoint's weights (and optimiser state),

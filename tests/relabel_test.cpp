@@ -1,0 +1,209 @@
+// Relabelling recorded states with the other objects of their scene: the choices are the
+// recorded one first, then training instructions that pick out exactly one object, each
+// labelled with the oracle's action towards that object from the replayed state; test
+// instructions never appear; batches show the drawn choice; the trainer records the option.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "bench/train_memory_bench.hpp"
+#include "generator/catalog.hpp"
+#include "generator/recorder.hpp"
+#include "generator/world.hpp"
+#include "oracle/demonstrations.hpp"
+#include "oracle/oracle.hpp"
+#include "tests/scratch_test.hpp"
+#include "train/batches.hpp"
+#include "train/relabel.hpp"
+#include "train/trainer.hpp"
+
+namespace raygate {
+namespace {
+
+class RelabelTest : public ScratchTest {
+ protected:
+  RelabelTest() : ScratchTest("relabel") {}
+
+  std::string shard(Mode mode, int episodes, const std::string& name = "data") {
+    GenerateOptions o;
+    o.config.width = 80;
+    o.config.height = 45;
+    o.mode = mode;
+    o.episodes = episodes;
+    o.seed = 21;
+    o.out_dir = path(name);
+    o.threads = 2;
+    generate_shard(o);
+    return o.out_dir;
+  }
+};
+
+int fitting_slot(const Instruction& ins, const dataset::EpisodeRecord& e, const Catalog& catalog) {
+  std::vector<const ObjectKind*> scene;
+  for (const auto& o : e.objects) scene.push_back(&catalog.object(o.object_id));
+  int slot = -1, count = 0;
+  for (int i = 0; i < kObjectsPerEpisode; ++i)
+    if (fits(ins.description, *scene[i], scene)) {
+      slot = i;
+      ++count;
+    }
+  return count == 1 ? slot : -1;
+}
+
+TEST_F(RelabelTest, ChoicesAreTheRecordedOneThenTrainInstructionsForOneObjectEach) {
+  const Catalog& catalog = Catalog::standard();
+  for (Mode mode : {Mode::Easy, Mode::Hard}) {
+    const train::TrainingData data({shard(mode, 20, to_string(mode))});
+    const train::Relabels relabels(data, 2);
+    const auto& reader = data.shards()[0];
+    size_t other_targets = 0;
+    for (uint32_t row = 0; row < reader.num_steps(); ++row) {
+      const train::StateRef ref{0, row};
+      const auto& step = data.step(ref);
+      const auto& episode = data.episode(ref);
+      const auto& choices = relabels.choices(ref);
+      ASSERT_FALSE(choices.empty());
+      EXPECT_EQ(choices[0].instruction_id, episode.instruction_id);
+      EXPECT_EQ(choices[0].label, step.oracle_action);
+      std::set<int> seen;
+      for (const auto& c : choices) {
+        const Instruction& ins = catalog.instruction(c.instruction_id);
+        EXPECT_EQ(ins.split, Split::Train) << ins.text << ": a test instruction must never be trained on";
+        EXPECT_TRUE(seen.insert(c.instruction_id).second) << ins.text << " twice";
+        const int slot = fitting_slot(ins, episode, catalog);
+        EXPECT_GE(slot, 0) << ins.text << " does not pick out one object";
+        other_targets += slot != episode.target_slot;
+      }
+    }
+    EXPECT_GT(relabels.mean_choices(), 3) << to_string(mode) << ": five objects, several instructions each";
+    EXPECT_GT(other_targets, reader.num_steps()) << "most states teach other objects too";
+  }
+}
+
+// At the easy start the agent faces +x with the objects in a row ahead of it: the centre
+// object is straight ahead, the others to its left (larger y, counter-clockwise) or right.
+TEST_F(RelabelTest, LabelsPointAtTheRelabelledObject) {
+  const Catalog& catalog = Catalog::standard();
+  const train::TrainingData data({shard(Mode::Easy, 30)});
+  const train::Relabels relabels(data, 1);
+  const auto& reader = data.shards()[0];
+  int checked = 0;
+  for (const auto& episode : reader.episodes()) {
+    const train::StateRef start{0, static_cast<uint32_t>(episode.first_step)};
+    for (const auto& c : relabels.choices(start)) {
+      const int slot = fitting_slot(catalog.instruction(c.instruction_id), episode, catalog);
+      const double dy = episode.objects[slot].y - episode.agent_y;
+      const Action expected = std::abs(dy) < 1 ? Action::Forward : dy > 0 ? Action::TurnLeft : Action::TurnRight;
+      EXPECT_EQ(static_cast<int>(c.label), static_cast<int>(expected))
+          << catalog.instruction(c.instruction_id).text << " at slot " << slot;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 30 * 3);
+}
+
+TEST_F(RelabelTest, LaterStatesAgreeWithTheOracleOnTheReplayedPose) {
+  const EnvConfig config = [] {
+    EnvConfig c;
+    c.width = 80;
+    c.height = 45;
+    return c;
+  }();
+  const Oracle oracle(config);
+  const train::TrainingData data({shard(Mode::Hard, 10)});
+  const train::Relabels relabels(data, 2);
+  const auto& reader = data.shards()[0];
+  const Catalog& catalog = Catalog::standard();
+  int checked = 0;
+  for (const auto& rec : reader.episodes()) {
+    Episode e = make_episode(config, parse_mode(rec.mode), parse_split(rec.split), rec.seed);
+    for (int i = 0; i < kObjectsPerEpisode; ++i) {
+      ASSERT_EQ(e.objects[i].object_id, rec.objects[i].object_id);
+      ASSERT_NEAR(e.objects[i].x, rec.objects[i].x, 1e-3);
+    }
+    ASSERT_EQ(e.target_slot, rec.target_slot);
+    AgentState s = initial_state(e);
+    for (int k = 0; k < rec.length; ++k) {
+      const train::StateRef ref{0, static_cast<uint32_t>(rec.first_step + k)};
+      for (const auto& c : relabels.choices(ref)) {
+        Episode other = e;
+        other.target_slot = fitting_slot(catalog.instruction(c.instruction_id), rec, catalog);
+        EXPECT_EQ(static_cast<int>(c.label), static_cast<int>(oracle.action(other, s)));
+        ++checked;
+      }
+      step(config, e, s, static_cast<Action>(reader.steps()[ref.row].action));
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
+TEST_F(RelabelTest, BatchesShowThePlannedChoice) {
+  const Catalog& catalog = Catalog::standard();
+  const train::TrainingData data({shard(Mode::Easy, 8)});
+  const train::Relabels relabels(data, 1);
+  const auto states = data.all_states();
+  const auto plan = train::relabel_plan(relabels, states, 0.5, 5, 0);
+  EXPECT_EQ(plan, train::relabel_plan(relabels, states, 0.5, 5, 0)) << "seeded by (seed, epoch) only";
+  EXPECT_NE(plan, train::relabel_plan(relabels, states, 0.5, 5, 1));
+  size_t others = 0;
+  for (size_t i = 0; i < states.size(); ++i) {
+    ASSERT_LT(plan[i], relabels.choices(states[i]).size());
+    others += plan[i] != 0;
+  }
+  EXPECT_NEAR(double(others) / states.size(), 0.5, 0.2) << "about the share asked for";
+  for (uint32_t c : train::relabel_plan(relabels, states, 0, 5, 0)) EXPECT_EQ(c, 0u);
+  for (uint32_t c : train::relabel_plan(relabels, states, 1, 5, 0)) EXPECT_NE(c, 0u);
+
+  train::BatchStream stream(data, states, 4, false, train::FrameLayout::hwc, {}, &relabels, plan);
+  train::Batch b;
+  size_t i = 0;
+  while (stream.next(b))
+    for (int k = 0; k < b.size; ++k, ++i) {
+      const auto& c = relabels.choices(states[i])[plan[i]];
+      EXPECT_EQ(b.labels[k], c.label);
+      EXPECT_EQ(b.tokens[k], catalog.instruction(c.instruction_id).tokens);
+    }
+  EXPECT_EQ(i, states.size());
+}
+
+TEST_F(RelabelTest, ShardsWithoutAWorldAreRefusedByName) {
+  const std::string dir = path("synthetic");
+  bench::write_synthetic_shard(dir, "synthetic", bench::SyntheticDataOptions{3, 3, 45, 80, 1});
+  const train::TrainingData data({dir});
+  try {
+    train::Relabels relabels(data, 1);
+    FAIL() << "relabelled a shard that records no world";
+  } catch (const dataset::DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find(data.shards()[0].path()), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(RelabelTest, TheTrainerRecordsAndResumesTheOption) {
+  train::TrainOptions o;
+  o.relabel = 0.5;
+  EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).relabel, 0.5);
+  o.data = {shard(Mode::Easy, 10)};
+  o.out = path("a.h5");
+  o.epochs = 1;
+  o.batch = 8;
+  o.threads = 1;
+  o.val_fraction = 0.2;
+  o.progress = false;
+  const train::TrainResult r = train::train(o);
+  EXPECT_EQ(r.epochs_done, 1);
+  train::TrainOptions resume = o;
+  resume.relabel = 0.25;
+  resume.resume = o.out;
+  resume.out = path("b.h5");
+  resume.epochs = 2;
+  try {
+    train::train(resume);
+    FAIL() << "resumed a relabelled run with another share";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("--relabel"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace raygate

@@ -1,0 +1,48 @@
+#pragma once
+// Relabelling: a recorded state shows a whole scene, and the oracle knows the best action
+// from it towards any object of that scene. So one state can teach every training
+// instruction that picks out exactly one object of its scene, not only the instruction its
+// episode was recorded for. Each epoch, each training sample is shown with one of its
+// state's (instruction, oracle action) choices, drawn at random: several times the
+// grounding examples from the same episodes. A share of the samples keeps the recorded
+// instruction, since the states on the way to the recorded object are the ones a learner
+// that follows its instruction meets. Test instructions are never used (zero-shot
+// stays zero-shot). docs/training.md: what it does to accuracy.
+#include <cstdint>
+#include <vector>
+
+#include "generator/config.hpp"
+#include "train/batches.hpp"
+
+namespace raygate::train {
+
+// One way to show a state: the instruction and the oracle's action for its object.
+struct RelabelChoice {
+  int instruction_id = 0;
+  uint8_t label = 0;  // 0 turn left, 1 turn right, 2 forward
+};
+
+class Relabels {
+ public:
+  // Replays every episode of `data` from its start pose with its recorded actions, in the
+  // world of each shard's own config, and asks the direct oracle for every other object
+  // that a training instruction picks out. Throws DatasetError when a replay does not
+  // match the recording (another world) or a shard was not labelled by the direct oracle.
+  Relabels(const TrainingData& data, int threads);
+
+  // The choices of a state; the first is the recorded instruction and label.
+  const std::vector<RelabelChoice>& choices(StateRef s) const { return choices_[s.shard][s.row]; }
+  // Mean number of choices per state (for the progress line).
+  double mean_choices() const;
+
+ private:
+  std::vector<std::vector<std::vector<RelabelChoice>>> choices_;  // [shard][row]
+};
+
+// Which choice each of an epoch's samples shows: with probability `share` one of the other
+// choices of its state (uniformly), else the recorded one (0). Seeded by (seed, epoch) like
+// the shuffle, so resume needs no state beyond them.
+std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states, double share,
+                                   uint64_t seed, int epoch);
+
+}  // namespace raygate::train
