@@ -195,6 +195,26 @@ TEST_F(DaggerTest, BcRoundsAreAllOracle) {
   EXPECT_NE(r.rounds[0].run_seed, r.rounds[1].run_seed);
 }
 
+// Relabelling reaches every round's training, is recorded with the run, and a rerun with
+// another share is refused rather than mixed into the same folder.
+TEST_F(DaggerTest, RelabelReachesEveryRoundsTraining) {
+  DaggerOptions o = tiny(ImitationAlgo::dagger, path("relabel"));
+  o.rounds = 2;
+  o.relabel = 0.5;
+  const DaggerResult r = run_dagger(o);
+  ASSERT_EQ(r.rounds.size(), 2u);
+  for (const RoundRecord& rec : r.rounds)
+    EXPECT_EQ(json::parse(load_checkpoint_header(rec.checkpoint).train_config_json).at("relabel"), 0.5)
+        << rec.checkpoint;
+  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["relabel"], 0.5);
+  EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("relabel"))
+      << "absent when unused, so earlier run folders still resume";
+  o.relabel = 0.25;
+  EXPECT_THROW(run_dagger(o), std::exception);
+  o.relabel = 2;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
 // ---- kill -9 and resume, through the command line ----------------------------------------
 
 pid_t spawn(const std::vector<std::string>& args, const std::string& log) {

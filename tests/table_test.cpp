@@ -172,6 +172,10 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_THROW(ExperimentConfig::from_json({{"mirror", true}, {"oracle", "scan"}}), std::invalid_argument);
   EXPECT_TRUE(ExperimentConfig::from_json({{"mirror", true}}).mirror);
   EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).mirror);
+  EXPECT_EQ(ExperimentConfig::from_json({{"relabel", 0.5}}).relabel, 0.5);
+  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).relabel, 0);
+  EXPECT_THROW(ExperimentConfig::from_json({{"relabel", 1.5}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"relabel", "half"}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::load("/nonexistent/x.json"), std::runtime_error);
   ExperimentConfig c = ExperimentConfig::from_json({{"env", {{"width", 75}, {"height", 42}}}, {"rounds", 2}});
   EXPECT_EQ(c.env.width, 75);
