@@ -113,21 +113,22 @@ DataSplit split_by_episode(const TrainingData& data, double validation_fraction,
   return split;
 }
 
-std::vector<StateRef> shuffled(const std::vector<StateRef>& states, uint64_t seed, int epoch) {
-  uint64_t x = seed ^ 0x73687566666c65ull;  // "shuffle"
+Random epoch_random(uint64_t seed, uint64_t purpose, int epoch) {
+  uint64_t x = seed ^ purpose;
   splitmix64(x);
   x += static_cast<uint64_t>(epoch) * 0x9E3779B97F4A7C15ull;
-  Random rng(splitmix64(x));
+  return Random(splitmix64(x));
+}
+
+std::vector<StateRef> shuffled(const std::vector<StateRef>& states, uint64_t seed, int epoch) {
+  Random rng = epoch_random(seed, 0x73687566666c65ull, epoch);  // "shuffle"
   std::vector<StateRef> out = states;
   for (size_t i = out.size(); i > 1; --i) std::swap(out[i - 1], out[rng.below(i)]);
   return out;
 }
 
 std::vector<uint8_t> mirror_plan(size_t count, uint64_t seed, int epoch) {
-  uint64_t x = seed ^ 0x6d6972726f72ull;  // "mirror"
-  splitmix64(x);
-  x += static_cast<uint64_t>(epoch) * 0x9E3779B97F4A7C15ull;
-  Random rng(splitmix64(x));
+  Random rng = epoch_random(seed, 0x6d6972726f72ull, epoch);  // "mirror"
   std::vector<uint8_t> plan(count);
   for (auto& m : plan) m = static_cast<uint8_t>(rng.below(2));
   return plan;

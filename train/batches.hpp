@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "dataset/shard.hpp"
+#include "generator/random.hpp"
 #include "train/model.hpp"
 
 namespace raygate::train {
@@ -59,6 +60,10 @@ struct DataSplit {
   std::vector<StateRef> train, validation;
 };
 DataSplit split_by_episode(const TrainingData& data, double validation_fraction, uint64_t seed);
+
+// The generator of one epoch's draws for one purpose (a tag such as "shuffle"): depends only
+// on (seed, purpose, epoch), so exact resume needs no RNG state.
+Random epoch_random(uint64_t seed, uint64_t purpose, int epoch);
 
 // The order of `states` for one epoch: a Fisher-Yates shuffle seeded by (seed, epoch), so
 // an epoch's order depends only on these (exact resume needs no RNG state beyond them).

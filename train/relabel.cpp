@@ -150,10 +150,7 @@ double Relabels::mean_choices() const {
 
 std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states, double share,
                                    uint64_t seed, int epoch) {
-  uint64_t x = seed ^ 0x72656c6162656cull;  // "relabel"
-  splitmix64(x);
-  x += static_cast<uint64_t>(epoch) * 0x9E3779B97F4A7C15ull;
-  Random rng(splitmix64(x));
+  Random rng = epoch_random(seed, 0x72656c6162656cull, epoch);  // "relabel"
   std::vector<uint32_t> plan(states.size(), 0);
   for (size_t i = 0; i < states.size(); ++i) {
     const size_t others = relabels.choices(states[i]).size() - 1;
