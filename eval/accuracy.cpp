@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "eval/loops.hpp"
+
 namespace raygate {
 
 Interval wilson_interval(uint64_t successes, uint64_t trials, double z) {
@@ -79,6 +81,7 @@ nlohmann::json AccuracyReport::to_json() const {
           {"ci_high", ci_high},         {"episodes", episodes},
           {"successes", successes},     {"mean_length", mean_length},
           {"wrong_object_rate", wrong_object_rate}, {"timeout_rate", timeout_rate},
+          {"looped_timeout_rate", looped_timeout_rate},
           {"mode", mode},               {"split", split},
           {"policy", policy},           {"by_target_type", types}};
 }
@@ -89,10 +92,10 @@ std::string AccuracyReport::to_text() const {
                 "policy %s, mode %s, split %s (%s maps), %llu episodes\n"
                 "accuracy %.4f (95%% Wilson interval %.4f .. %.4f)\n"
                 "mean episode length %.2f actions\n"
-                "failures: wrong object %.4f, timeout %.4f\n",
+                "failures: wrong object %.4f, timeout %.4f (in a loop, a pose revisited: %.4f)\n",
                 policy.c_str(), mode.c_str(), split.c_str(), split == "train" ? "MT" : "ZSL",
                 static_cast<unsigned long long>(episodes), accuracy, ci_low, ci_high, mean_length,
-                wrong_object_rate, timeout_rate);
+                wrong_object_rate, timeout_rate, looped_timeout_rate);
   std::string text = b;
   if (!by_target_type.empty()) {
     text += "accuracy by target type:";
@@ -117,12 +120,15 @@ AccuracyReport evaluate_accuracy(const EvalOptions& o, Policy& policy, RolloutSi
   ro.batch_size = o.batch_size;
   ro.threads = o.threads;
   ro.parallelism = o.parallelism;
-  ro.record_steps = sink != nullptr;
+  ro.record_steps = true;  // poses for the loop count: 30 small records per episode at most
   ro.record_frames = sink != nullptr && record_frames;
   const EpisodeSource source = eval_episodes(o);
-  const auto results = run_rollouts(o.config, o.episodes, source, policies, ro, sink);
+  LoopCounter loops(sink);
+  const auto results = run_rollouts(o.config, o.episodes, source, policies, ro, &loops);
   AccuracyReport report = summarize(results, policy.name(), o.mode, o.split);
   report.by_target_type = score_by_target_type(results, source);
+  report.looped_timeouts = loops.looped_timeouts();
+  report.looped_timeout_rate = report.episodes ? double(report.looped_timeouts) / double(report.episodes) : 0.0;
   return report;
 }
 

@@ -53,10 +53,14 @@ struct AccuracyReport {
   double accuracy = 0, ci_low = 0, ci_high = 0;
   double mean_length = 0;  // actions per episode, over all episodes
   double wrong_object_rate = 0, timeout_rate = 0;
+  // Timeouts that came back to a pose: a greedy network then loops until T (eval/loops.hpp).
+  // Filled by evaluate_accuracy.
+  uint64_t looped_timeouts = 0;
+  double looped_timeout_rate = 0;
   std::vector<TypeScore> by_target_type;  // filled by evaluate_accuracy, in catalog type order
 
   // {"accuracy", "ci_low", "ci_high", "episodes", "mean_length", "wrong_object_rate",
-  //  "timeout_rate", "mode", "split", "policy", "by_target_type": {type: {episodes, successes,
+  //  "timeout_rate", "looped_timeout_rate", "mode", "split", "policy", "by_target_type": {type: {episodes, successes,
   //  accuracy}}, ...}
   nlohmann::json to_json() const;
   std::string to_text() const;  // a few readable lines

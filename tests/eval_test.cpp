@@ -87,7 +87,7 @@ TEST(Eval, ReportCountsEndingsAndLengths) {
   EXPECT_DOUBLE_EQ(r.ci_low, wilson_interval(3, 5).low);
   const auto j = r.to_json();
   for (const char* key : {"accuracy", "ci_low", "ci_high", "episodes", "mean_length", "wrong_object_rate",
-                          "timeout_rate", "mode", "split", "policy"})
+                          "timeout_rate", "looped_timeout_rate", "mode", "split", "policy"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j.at("mode"), "medium");
   EXPECT_EQ(j.at("split"), "test");
