@@ -60,8 +60,8 @@ struct AccuracyReport {
   std::vector<TypeScore> by_target_type;  // filled by evaluate_accuracy, in catalog type order
 
   // {"accuracy", "ci_low", "ci_high", "episodes", "mean_length", "wrong_object_rate",
-  //  "timeout_rate", "looped_timeout_rate", "mode", "split", "policy", "by_target_type": {type: {episodes, successes,
-  //  accuracy}}, ...}
+  //  "timeout_rate", "looped_timeout_rate", "mode", "split", "policy",
+  //  "by_target_type": {type: {episodes, successes, accuracy}}, ...}
   nlohmann::json to_json() const;
   std::string to_text() const;  // a few readable lines
 };
