@@ -2,16 +2,16 @@
 
 #include <cmath>
 
+#include "generator/world.hpp"
+
 namespace raygate {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 bool same_pose(const Pose& a, const Pose& b) {
   constexpr double kTolerance = 1e-6;
-  // Headings are wrapped to (-pi, pi]: compare on the circle.
-  const double turn = std::remainder(a.heading - b.heading, 2 * kPi);
+  // Compare headings on the circle: pi and -pi are one heading.
+  const double turn = wrap_angle(a.heading - b.heading);
   return std::abs(a.x - b.x) < kTolerance && std::abs(a.y - b.y) < kTolerance && std::abs(turn) < kTolerance;
 }
 

@@ -37,7 +37,7 @@ class Swaying final : public Policy {
     actions.clear();
     for (const Observation& o : batch) {
       const double start = initial_state(*o.episode).pose.heading;
-      actions.push_back(std::abs(std::remainder(o.state->pose.heading - start, 2 * M_PI)) < 1e-9 ? Action::TurnLeft
+      actions.push_back(std::abs(wrap_angle(o.state->pose.heading - start)) < 1e-9 ? Action::TurnLeft
                                                                                                  : Action::TurnRight);
     }
   }
