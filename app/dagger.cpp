@@ -61,6 +61,9 @@ void add_dagger(CLI::App& root) {
                   "Share of training states shown, per epoch, with another training instruction that picks out one "
                   "object of the scene, labelled with the oracle's action towards that object (0: none)")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_flag("--previous-action", o.previous_action,
+                "Also feed the network the action that led to each state (not the paper's network; "
+                "docs/model.md)");
   cmd->add_option("--val-fraction", o.val_fraction, "Share of episodes held out for the validation line")
       ->capture_default_str()->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--out", o.out_dir, "Run folder RUN_DIR")->required();

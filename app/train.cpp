@@ -57,6 +57,9 @@ void add_train(CLI::App& root) {
                   "Share of training states shown, per epoch, with another training instruction that picks out one "
                   "object of the scene, labelled with the oracle's action towards that object (0: none)")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_flag("--previous-action", o.previous_action,
+                "Also feed the network the action that led to each state (a one-hot into fc; not the paper's "
+                "network): enough memory to tell a state it came back to from the first visit");
   auto* out = cmd->add_option("--out", o.out, "Checkpoint to write (after initialisation and every epoch)");
   cmd->add_option("--resume", o.resume,
                   "Continue this checkpoint where it stopped: flags not given are taken from it; the result "
@@ -95,6 +98,7 @@ void add_train(CLI::App& root) {
       if (!given("--loss")) o.loss = then.loss;
       if (!given("--mirror")) o.mirror = then.mirror;
       if (!given("--relabel")) o.relabel = then.relabel;
+      if (!given("--previous-action")) o.previous_action = then.previous_action;
       if (!given("--out")) o.out = o.resume;
     } else {
       if (data->count() == 0) throw CLI::RequiredError("--data");

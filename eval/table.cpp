@@ -284,8 +284,8 @@ json ExperimentConfig::to_json() const {
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle}, {"batch", batch},
-          {"lr", lr}, {"loss", loss}, {"mirror", mirror}, {"relabel", relabel}, {"val_fraction", val_fraction},
-          {"env", env.to_json()}};
+          {"lr", lr}, {"loss", loss}, {"mirror", mirror}, {"relabel", relabel}, {"previous_action", previous_action},
+          {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
 namespace {
@@ -316,7 +316,8 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   static const std::set<std::string> keys = {"name", "description", "algos", "models", "modes", "rounds",
                                              "episodes_per_round", "epochs", "eval_episodes",
                                              "curve_eval_episodes", "seed", "oracle", "batch", "lr", "loss",
-                                             "mirror", "relabel", "val_fraction", "env", "expected_minutes"};
+                                             "mirror", "relabel", "previous_action", "val_fraction", "env",
+                                             "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key " + quoted(it.key()));
   try {
@@ -337,6 +338,11 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     if (j.contains("mirror")) {
       if (!j.at("mirror").is_boolean()) throw std::invalid_argument("experiment config: mirror must be true or false");
       c.mirror = j.at("mirror").get<bool>();
+    }
+    if (j.contains("previous_action")) {
+      if (!j.at("previous_action").is_boolean())
+        throw std::invalid_argument("experiment config: previous_action must be true or false");
+      c.previous_action = j.at("previous_action").get<bool>();
     }
     c.val_fraction = j.value("val_fraction", c.val_fraction);
     c.relabel = j.value("relabel", c.relabel);

@@ -74,6 +74,7 @@ train::DaggerOptions dagger_options(const ExperimentConfig& c, const std::string
   o.loss = train::parse_loss_kind(c.loss);
   o.mirror = c.mirror;
   o.relabel = c.relabel;
+  o.previous_action = c.previous_action;
   o.val_fraction = c.val_fraction;
   o.threads = threads;
   o.out_dir = run_dir;

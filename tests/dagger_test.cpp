@@ -22,6 +22,7 @@
 #include "generator/seeds.hpp"
 #include "train/checkpoint.hpp"
 #include "train/dagger.hpp"
+#include "train/model_state.hpp"
 
 namespace raygate::train {
 namespace {
@@ -213,6 +214,28 @@ TEST_F(DaggerTest, RelabelReachesEveryRoundsTraining) {
   EXPECT_THROW(run_dagger(o), std::exception);
   o.relabel = 2;
   EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
+// The previous-action network through the loop: every round trains it (its learner acts in
+// the later rounds' rollouts), and a run folder refuses to resume with the option changed.
+TEST_F(DaggerTest, PreviousActionReachesEveryRoundsNetwork) {
+  DaggerOptions o = tiny(ImitationAlgo::dagger, path("previous"));
+  o.rounds = 2;
+  o.previous_action = true;
+  const DaggerResult r = run_dagger(o);
+  ASSERT_EQ(r.rounds.size(), 2u);
+  EXPECT_GT(r.rounds[1].learner_steps, 0u);
+  for (const std::string& ck : {r.rounds[0].checkpoint, r.rounds[1].checkpoint, r.final_checkpoint}) {
+    const Checkpoint header = load_checkpoint_header(ck);
+    EXPECT_EQ(json::parse(header.model_config_json).at("previous_action"), true) << ck;
+    EXPECT_EQ(json::parse(header.train_config_json).at("previous_action"), true) << ck;
+    EXPECT_TRUE(load_model(ck)->config().previous_action) << ck;
+  }
+  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["previous_action"], true);
+  EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("previous_action"))
+      << "absent when unused, so earlier run folders still resume";
+  o.previous_action = false;
+  EXPECT_THROW(run_dagger(o), std::exception);
 }
 
 // ---- kill -9 and resume, through the command line ----------------------------------------

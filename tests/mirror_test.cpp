@@ -158,6 +158,7 @@ TEST_F(MirrorTraining, BatchesShowFlaggedStatesMirroredWithSwappedTurns) {
         for (int x = 0; x < w; ++x)
           ASSERT_EQ(pb[(y * w + x) * 3 + 1], pa[(y * w + (m ? w - 1 - x : x)) * 3 + 1]) << seen;
       EXPECT_EQ(b.labels[i], m ? train::mirror_label(a.labels[i]) : a.labels[i]);
+      EXPECT_EQ(b.previous[i], m ? train::mirror_label(a.previous[i]) : a.previous[i]);
       turns_swapped += m && a.labels[i] != 2;
       EXPECT_EQ(b.tokens[i], a.tokens[i]);
     }

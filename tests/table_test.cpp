@@ -176,6 +176,9 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).relabel, 0);
   EXPECT_THROW(ExperimentConfig::from_json({{"relabel", 1.5}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"relabel", "half"}}), std::invalid_argument);
+  EXPECT_TRUE(ExperimentConfig::from_json({{"previous_action", true}}).previous_action);
+  EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).previous_action);
+  EXPECT_THROW(ExperimentConfig::from_json({{"previous_action", 1}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::load("/nonexistent/x.json"), std::runtime_error);
   ExperimentConfig c = ExperimentConfig::from_json({{"env", {{"width", 75}, {"height", 42}}}, {"rounds", 2}});
   EXPECT_EQ(c.env.width, 75);

@@ -107,7 +107,7 @@ TEST_F(TrainerTest, BatchesCarryFramesLabelsAndTokensOfEachState) {
   BatchStream stream(data, order, 4, /*prefetch=*/true);
   EXPECT_EQ(stream.num_batches(), 8u);  // 30 / 4, the last one smaller
   Batch b;
-  size_t seen = 0;
+  size_t seen = 0, starts = 0;
   std::vector<uint8_t> frame(static_cast<size_t>(kH) * kW * 3);
   while (stream.next(b)) {
     ASSERT_EQ(b.images.size(), static_cast<size_t>(b.size) * kH * kW * 3);
@@ -120,10 +120,16 @@ TEST_F(TrainerTest, BatchesCarryFramesLabelsAndTokensOfEachState) {
         ASSERT_FLOAT_EQ(b.images[i * frame.size() + k], frame[k] / 255.0f);
       EXPECT_EQ(b.labels[i], data.step(ref).oracle_action);
       EXPECT_EQ(b.tokens[i], data.episode(ref).tokens);
+      // The action taken just before, in the same episode; 3 at its first state.
+      const auto& st = data.step(ref);
+      const int before = st.step == 0 ? 3 : data.shards()[ref.shard].steps()[ref.row - 1].action;
+      EXPECT_EQ(b.previous[i], before);
+      starts += st.step == 0;
     }
     seen += b.size;
   }
   EXPECT_EQ(seen, 30u);
+  EXPECT_EQ(starts, 6u);  // 2 shards x 3 episodes
   EXPECT_FALSE(stream.next(b));
 }
 
@@ -506,6 +512,40 @@ TEST_F(TrainerTest, LearnedPolicyActsAsTheArgmaxOfTheNetwork) {
   EXPECT_EQ(chunked, actions);
 }
 
+// A network whose fc reads only the previous action, wired so that it repeats it: the
+// learned policy must hand each episode's last action (the world's) to the network.
+TEST_F(TrainerTest, LearnedPolicyPassesEachEpisodesLastAction) {
+  ModelConfig c;
+  c.height = kH, c.width = kW, c.fc = 3, c.previous_action = true;
+  c.vocabulary = static_cast<int>(model_vocabulary().size());
+  auto model = std::make_unique<Model>(c, 1);
+  auto& fc = model->parameter("fc.weight");
+  const int columns = fc.shape[1], first = columns - kPreviousActionInputs;
+  std::fill(fc.value.begin(), fc.value.end(), 0.0f);
+  std::fill(model->parameter("fc.bias").value.begin(), model->parameter("fc.bias").value.end(), 0.0f);
+  auto& policy_w = model->parameter("policy.weight");
+  std::fill(policy_w.value.begin(), policy_w.value.end(), 0.0f);
+  std::fill(model->parameter("policy.bias").value.begin(), model->parameter("policy.bias").value.end(), 0.0f);
+  for (int k = 0; k < 3; ++k) {
+    fc.value[static_cast<size_t>(k) * columns + first + k] = 1.0f;  // hidden k = [previous == k]
+    policy_w.value[static_cast<size_t>(k) * 3 + k] = 1.0f;           // logit k = hidden k
+  }
+  LearnedPolicy policy(std::move(model), 1);
+  std::vector<uint8_t> frame(static_cast<size_t>(kH) * kW * 3, 100);
+  Episode e;
+  std::vector<AgentState> states(4);
+  const int last[4] = {1, 2, 0, -1};
+  std::vector<Observation> obs;
+  for (int i = 0; i < 4; ++i) {
+    states[i].last_action = last[i];
+    obs.push_back(Observation{&e, &states[i], frame.data()});
+  }
+  std::vector<Action> actions;
+  policy.act(obs, actions);
+  EXPECT_EQ(actions, (std::vector<Action>{Action::TurnRight, Action::Forward, Action::TurnLeft,
+                                          Action::TurnLeft /* none: all logits 0, the first wins */}));
+}
+
 // ---- the command line ---------------------------------------------------------------------
 
 struct CommandRun {
@@ -586,10 +626,13 @@ TEST_F(TrainerTest, PyTorchLoadsTheCheckpointAndAgrees) {
   if (std::system("/usr/bin/python3 -c 'import torch, h5py' >/dev/null 2>&1") != 0)
     GTEST_SKIP() << "/usr/bin/python3 has no torch";
   const std::string d = dataset("d", 2, 2, 4);
-  for (const char* model : {"ga", "concat"}) {
-    const std::string ck = path(std::string(model) + ".h5"), preds = path(std::string(model) + "-p.h5");
-    CommandRun r = run(std::string("train --data ") + d + " --model " + model + " --epochs 1 --batch 4 --threads 1 --quiet --out " + ck,
-                dir_.string());
+  // The third reads the previous action too: fc.weight has 4 more columns.
+  const std::vector<std::pair<std::string, std::string>> models = {
+      {"ga", "--model ga"}, {"concat", "--model concat"}, {"ga-previous", "--model ga --previous-action"}};
+  for (const auto& [name, flags] : models) {
+    const std::string ck = path(name + ".h5"), preds = path(name + "-p.h5");
+    CommandRun r = run("train --data " + d + " " + flags + " --epochs 1 --batch 4 --threads 1 --quiet --out " + ck,
+                       dir_.string());
     ASSERT_EQ(r.code, 0) << r.err;
     r = run("predict --quiet --threads 1 --checkpoint " + ck + " --data " + d + " --out " + preds, dir_.string());
     ASSERT_EQ(r.code, 0) << r.err;

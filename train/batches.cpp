@@ -206,6 +206,7 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
   b.images.resize(static_cast<size_t>(b.size) * 3 * h * w);
   b.tokens.resize(b.size);
   b.labels.resize(b.size);
+  b.previous.resize(b.size);
   b.states.assign(states_.begin() + begin, states_.begin() + end);
   std::vector<uint8_t> frame(frame_bytes);
   for (int i = 0; i < b.size; ++i) {
@@ -231,6 +232,15 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
       b.tokens[i].assign(tokens.begin(), tokens.end());
     }
     b.labels[i] = mirrored ? mirror_label(label) : label;
+    int previous = previous_action_index(-1);
+    if (step.step > 0) {
+      const auto& before = shard.steps().at(ref.row - 1);  // an episode's states are consecutive rows
+      if (before.episode != step.episode || before.action > 2)
+        throw dataset::DatasetError(shard.path() + ": step " + std::to_string(ref.row) +
+                                    " does not follow its episode's previous step");
+      previous = before.action;
+    }
+    b.previous[i] = mirrored ? mirror_label(previous) : previous;
   }
 }
 

@@ -86,6 +86,9 @@ struct Batch {
   std::vector<float> images;               // pixels / 255: [size, H, W, 3] (hwc) or [size, 3, H, W] (chw)
   std::vector<std::vector<int>> tokens;    // [size][words]: the episode's instruction
   std::vector<int> labels;                 // [size]: the oracle's action (0 left, 1 right, 2 forward)
+  // [size]: the action taken before the state (previous_action_index: 3 at an episode's
+  // start), mirrored with the frame; read by networks with the previous-action input.
+  std::vector<int> previous;
   std::vector<StateRef> states;            // [size]: where each sample came from
 };
 

@@ -115,6 +115,7 @@ json DaggerOptions::to_json() const {
           {"loss", loss_kind_name(loss)}, {"mirror", mirror}, {"val_fraction", val_fraction}};
   // Recorded only when used, so that run folders of earlier versions still resume.
   if (relabel > 0) j["relabel"] = relabel;
+  if (previous_action) j["previous_action"] = true;
   return j;
 }
 
@@ -252,6 +253,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
       t.loss = o.loss;
       t.mirror = o.mirror;
       t.relabel = o.relabel;
+      t.previous_action = o.previous_action;
       t.val_fraction = o.val_fraction;
       t.seed = o.seed;
       t.threads = o.threads;

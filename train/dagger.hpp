@@ -54,6 +54,7 @@ struct DaggerOptions {
   LossKind loss = LossKind::huber;
   bool mirror = false;             // mirrored training states (TrainOptions::mirror); direct oracle only
   double relabel = 0;              // share of training states relabelled (TrainOptions::relabel)
+  bool previous_action = false;    // the network also reads the previous action (TrainOptions)
   double val_fraction = 0.05;      // episodes held out of training for the validation line
   int threads = 0;                 // 0: every core (results are reproducible per thread count)
   std::string out_dir;             // RUN_DIR

@@ -46,6 +46,11 @@ int feature_size_of(const ModelConfig& c) {
   return s.out_channels * s.positions();
 }
 
+// What the GA product or the Concat join gives fc, before any previous-action input.
+int head_size_of(const ModelConfig& c) {
+  return feature_size_of(c) + (c.kind == ModelKind::concat ? c.hidden : 0);
+}
+
 const ModelConfig& validated(const ModelConfig& c) {
   c.validate();
   return c;
@@ -71,7 +76,8 @@ std::string ModelConfig::to_json() const {
   std::ostringstream s;
   s << "{\"model\": \"" << model_kind_name(kind) << "\", \"height\": " << height << ", \"width\": " << width
     << ", \"vocabulary\": " << vocabulary << ", \"embedding\": " << embedding << ", \"hidden\": " << hidden
-    << ", \"fc\": " << fc << ", \"actions\": " << actions << "}";
+    << ", \"fc\": " << fc << ", \"actions\": " << actions
+    << ", \"previous_action\": " << (previous_action ? "true" : "false") << "}";
   return s.str();
 }
 
@@ -84,7 +90,7 @@ Network<T>::Network(const ModelConfig& config, uint64_t seed)
       embedding_("embedding", config.vocabulary, config.embedding),
       gru_("gru", config.embedding, config.hidden),
       attention_("attention", config.hidden, kAttention, false),
-      fc_("fc", feature_size_of(config) + (config.kind == ModelKind::concat ? config.hidden : 0), config.fc, true),
+      fc_("fc", head_size_of(config) + (config.previous_action ? kPreviousActionInputs : 0), config.fc, true),
       policy_("policy", config.fc, config.actions, false) {
   initialise(seed);
 }
@@ -173,6 +179,8 @@ std::vector<LayerSummary> Network<T>::summary() const {
   } else {
     rows.push_back({"concat", shape_text({feature_size() + config_.hidden}), {}});
   }
+  if (config_.previous_action)
+    rows.push_back({"concat previous action one-hot", shape_text({fc_.in()}), {}});
   rows.push_back({"fc Linear +ReLU", shape_text({config_.fc}), {fc_.weight.name, fc_.bias.name}});
   rows.push_back({"policy Linear", shape_text({config_.actions}), {policy_.weight.name, policy_.bias.name}});
   rows.push_back({"softmax", shape_text({config_.actions}), {}});
@@ -200,6 +208,10 @@ void Network<T>::reserve(int batch) {
   features_.resize(B * feature_size());
   attention_logits_.resize(B * kAttention);
   attention_gates_.resize(B * kAttention);
+  if (config_.previous_action) {
+    head_.resize(B * head_size_of(config_));
+    previous_.resize(B * kPreviousActionInputs);
+  }
   joined_.resize(B * fc_.in());
   hidden_.resize(B * config_.fc);
   logits_.resize(B * config_.actions);
@@ -238,10 +250,12 @@ void Network<T>::encode_instructions(const std::vector<std::vector<int>>& instru
 }
 
 template <class T>
-void Network<T>::forward(const T* frames, const std::vector<std::vector<int>>& instructions, FrameLayout layout) {
+void Network<T>::forward(const T* frames, const std::vector<std::vector<int>>& instructions, FrameLayout layout,
+                         const int* previous) {
   const int B = static_cast<int>(instructions.size());
   if (B < 1) throw std::runtime_error("forward of an empty batch");
   if (!frames) throw std::runtime_error("forward without frames");
+  if (config_.previous_action && !previous) throw std::runtime_error("this model needs the previous actions");
   reserve(B);
   batch_ = B;
   encode_instructions(instructions);  // first: an unknown word fails before the heavy work
@@ -264,12 +278,24 @@ void Network<T>::forward(const T* frames, const std::vector<std::vector<int>>& i
   const int P3 = conv3_.shape().positions(), C3 = conv3_.shape().out_channels, F = feature_size();
   nn::Flatten::forward(a3_.data(), features_.data(), B, P3, C3);
 
+  // Without the previous-action input the head is fc's input itself.
+  T* head = config_.previous_action ? head_.data() : joined_.data();
   if (config_.kind == ModelKind::gated_attention) {
     attention_.forward(instruction_.data(), attention_logits_.data(), B);
     nn::Sigmoid::forward(attention_logits_.data(), attention_gates_.data(), static_cast<size_t>(B) * kAttention);
-    nn::GatedAttention::forward(features_.data(), attention_gates_.data(), joined_.data(), B, C3, P3);
+    nn::GatedAttention::forward(features_.data(), attention_gates_.data(), head, B, C3, P3);
   } else {
-    nn::Concat::forward(features_.data(), F, instruction_.data(), config_.hidden, joined_.data(), B);
+    nn::Concat::forward(features_.data(), F, instruction_.data(), config_.hidden, head, B);
+  }
+  if (config_.previous_action) {
+    std::fill(previous_.begin(), previous_.begin() + static_cast<size_t>(B) * kPreviousActionInputs, T(0));
+    for (int b = 0; b < B; ++b) {
+      if (previous[b] < 0 || previous[b] >= kPreviousActionInputs)
+        throw std::runtime_error("previous action " + std::to_string(previous[b]) + " of sample " + std::to_string(b) +
+                                 " is not 0..3");
+      previous_[static_cast<size_t>(b) * kPreviousActionInputs + previous[b]] = T(1);
+    }
+    nn::Concat::forward(head_.data(), head_size_of(config_), previous_.data(), kPreviousActionInputs, joined_.data(), B);
   }
   fc_.forward(joined_.data(), hidden_.data(), B);
   policy_.forward(hidden_.data(), logits_.data(), B);
@@ -320,16 +346,24 @@ void Network<T>::backward_logits(const T* d_logits) {
   policy_.backward(hidden_.data(), logits_.data(), d_logits, d_hidden_.data(), B);
   fc_.backward(joined_.data(), hidden_.data(), d_hidden_.data(), d_joined_.data(), B);
   const int P3 = conv3_.shape().positions(), C3 = conv3_.shape().out_channels, F = feature_size();
+  T* d_head = d_joined_.data();
+  if (config_.previous_action) {
+    // The previous-action columns are inputs: their gradient is dropped.
+    const int N = head_size_of(config_);
+    zeroed(d_head_, Bs * N);
+    nn::Concat::backward(d_joined_.data(), d_head_.data(), N, static_cast<T*>(nullptr), kPreviousActionInputs, B);
+    d_head = d_head_.data();
+  }
   if (config_.kind == ModelKind::gated_attention) {
     zeroed(d_gates_, Bs * kAttention);
     zeroed(d_attention_logits_, Bs * kAttention);
-    nn::GatedAttention::backward(features_.data(), attention_gates_.data(), d_joined_.data(), d_features_.data(),
+    nn::GatedAttention::backward(features_.data(), attention_gates_.data(), d_head, d_features_.data(),
                                  d_gates_.data(), B, C3, P3);
     nn::Sigmoid::backward(attention_gates_.data(), d_gates_.data(), d_attention_logits_.data(), Bs * kAttention);
     attention_.backward(instruction_.data(), attention_logits_.data(), d_attention_logits_.data(),
                         d_instruction_.data(), B);
   } else {
-    nn::Concat::backward(d_joined_.data(), d_features_.data(), F, d_instruction_.data(), config_.hidden, B);
+    nn::Concat::backward(d_head, d_features_.data(), F, d_instruction_.data(), config_.hidden, B);
   }
   nn::Flatten::backward(d_features_.data(), d_a3_.data(), B, P3, C3);
   conv3_.backward(a2_.data(), a3_.data(), d_a3_.data(), d_a2_.data(), B);
@@ -356,9 +390,9 @@ template class Network<double>;
 
 double train_step(Model& model, RMSProp<float>& optimiser, const float* frames,
                   const std::vector<std::vector<int>>& instructions, const int* actions, LossKind loss,
-                  FrameLayout layout) {
+                  FrameLayout layout, const int* previous) {
   model.zero_grad();
-  model.forward(frames, instructions, layout);
+  model.forward(frames, instructions, layout, previous);
   const double value = model.backward(actions, loss);
   if (!std::isfinite(value)) throw std::runtime_error("loss is " + std::to_string(value) + ": training diverged");
   optimiser.step();

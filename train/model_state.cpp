@@ -66,6 +66,8 @@ ModelConfig model_config_of(const std::string& path, const Checkpoint& ckpt) {
     take("hidden", m.hidden);
     take("fc", m.fc);
     take("actions", m.actions);
+    // Absent in checkpoints from before the option: the paper's network.
+    if (j.contains("previous_action") && j["previous_action"].is_boolean()) m.previous_action = j["previous_action"].get<bool>();
   }
   try {
     m.validate();

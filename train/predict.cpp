@@ -55,7 +55,7 @@ PredictResult predict(const PredictOptions& o) {
     size_t correct = 0;
     std::vector<int32_t> shard, row, prediction, oracle;
     while (stream.next(b)) {
-      model.forward(b.images.data(), b.tokens, b.layout);
+      model.forward(b.images.data(), b.tokens, b.layout, b.previous.data());
       shard.resize(b.size);
       row.resize(b.size);
       prediction.resize(b.size);

@@ -110,7 +110,7 @@ Validation validate_model(Model& model, const TrainingData& data, const std::vec
   size_t correct = 0;
   const int classes = model.config().actions;
   while (stream.next(b)) {
-    model.forward(b.images.data(), b.tokens, b.layout);
+    model.forward(b.images.data(), b.tokens, b.layout, b.previous.data());
     scratch.resize(static_cast<size_t>(b.size) * classes);
     const double l = loss_kind == LossKind::huber
                          ? huber_loss(model.probabilities(), b.labels.data(), b.size, classes, scratch.data())
@@ -171,6 +171,7 @@ void require_same_run(const std::string& path, const TrainOptions& now, const Tr
   differs("--loss", loss_kind_name(now.loss), loss_kind_name(then.loss));
   differs("--mirror", now.mirror ? "true" : "false", then.mirror ? "true" : "false");
   differs("--relabel", num(now.relabel), num(then.relabel));
+  differs("--previous-action", now.previous_action ? "true" : "false", then.previous_action ? "true" : "false");
 }
 
 uint64_t init_seed(uint64_t seed) {
@@ -211,6 +212,7 @@ std::string TrainOptions::to_json() const {
                {"loss", loss_kind_name(loss)},
                {"mirror", mirror},
                {"relabel", relabel},
+               {"previous_action", previous_action},
                {"warm_start", warm_start}})
       .dump();
 }
@@ -235,6 +237,7 @@ TrainOptions TrainOptions::from_json(const std::string& text) {
     if (j.contains("loss")) o.loss = parse_loss_kind(j["loss"].get<std::string>());
     if (j.contains("mirror")) o.mirror = j["mirror"].get<bool>();
     if (j.contains("relabel")) o.relabel = j["relabel"].get<double>();
+    if (j.contains("previous_action")) o.previous_action = j["previous_action"].get<bool>();
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("training config: ") + e.what());
   }
@@ -301,6 +304,7 @@ TrainResult train(const TrainOptions& options) {
   mc.height = data.height();
   mc.width = data.width();
   mc.vocabulary = static_cast<int>(model_vocabulary().size());
+  mc.previous_action = options.previous_action;
   Model model(mc, init_seed(options.seed));
   RMSProp<float> optimiser(model.parameters(), rmsprop_options(options));
 
@@ -378,7 +382,7 @@ TrainResult train(const TrainOptions& options) {
       Batch b;
       for (size_t i = 0; stream.next(b); ++i) {
         model.zero_grad();
-        model.forward(b.images.data(), b.tokens, b.layout);
+        model.forward(b.images.data(), b.tokens, b.layout, b.previous.data());
         const double loss = model.backward(b.labels.data(), options.loss);
         if (options.on_batch) options.on_batch(epoch + 1, i, loss, model);
         if (!std::isfinite(loss)) {

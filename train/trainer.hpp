@@ -38,6 +38,8 @@ struct TrainOptions {
   // that object, drawn at random (train/relabel.hpp); 0: none. Validation keeps the
   // recorded instruction and label.
   double relabel = 0;
+  // The network also reads the previous action (ModelConfig::previous_action).
+  bool previous_action = false;
   std::string out;           // checkpoint written at the end of every epoch (required)
   std::string resume;        // continue this checkpoint: weights, optimiser, epoch, history
   std::string warm_start;    // start from this checkpoint's weights (and optimiser state),
