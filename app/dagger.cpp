@@ -53,6 +53,9 @@ void add_dagger(CLI::App& root) {
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--batch", o.batch, "Minibatch size")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--lr", o.lr, "RMSProp learning rate")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--lr-end", o.lr_end,
+                  "Learning rate in each round's last epoch: it falls linearly from --lr (0: constant)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--loss", f->loss, "huber (the paper's) | ce (cross-entropy)")
       ->capture_default_str()->check(CLI::IsMember({"huber", "ce", "cross-entropy"}));
   cmd->add_flag("--mirror", o.mirror,

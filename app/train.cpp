@@ -37,6 +37,8 @@ void add_train(CLI::App& root) {
   cmd->add_option("--batch", o.batch, "Minibatch size (larger than the data: all of it)")
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--lr", o.lr, "RMSProp learning rate")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--lr-end", o.lr_end, "Learning rate in the last epoch: the rate falls linearly, epoch by epoch, from --lr (0: constant)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--alpha", o.alpha, "RMSProp smoothing constant")->capture_default_str()->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--eps", o.eps, "RMSProp epsilon (added outside the square root, as PyTorch)")
       ->capture_default_str()->check(CLI::PositiveNumber);
@@ -88,6 +90,7 @@ void add_train(CLI::App& root) {
       if (!given("--epochs")) o.epochs = then.epochs;
       if (!given("--batch")) o.batch = then.batch;
       if (!given("--lr")) o.lr = then.lr;
+      if (!given("--lr-end")) o.lr_end = then.lr_end;
       if (!given("--alpha")) o.alpha = then.alpha;
       if (!given("--eps")) o.eps = then.eps;
       if (!given("--momentum")) o.momentum = then.momentum;

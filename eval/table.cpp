@@ -273,6 +273,7 @@ void ExperimentConfig::validate() const {
   if (oracle != "direct" && oracle != "scan") fail("oracle must be direct or scan, not " + quoted(oracle));
   if (batch < 1) fail("batch must be at least 1");
   if (!(lr > 0) || !std::isfinite(lr)) fail("lr must be a positive number");
+  if (!(lr_end >= 0) || !std::isfinite(lr_end)) fail("lr_end must be a positive number (or 0: a constant lr)");
   if (loss != "huber" && loss != "cross-entropy") fail("loss must be huber or cross-entropy, not " + quoted(loss));
   if (!(val_fraction >= 0 && val_fraction < 1)) fail("val_fraction must be in [0, 1)");
   if (!(relabel >= 0 && relabel <= 1)) fail("relabel must be in [0, 1]");
@@ -284,7 +285,7 @@ json ExperimentConfig::to_json() const {
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle}, {"batch", batch},
-          {"lr", lr}, {"loss", loss}, {"mirror", mirror}, {"relabel", relabel}, {"previous_action", previous_action},
+          {"lr", lr}, {"lr_end", lr_end}, {"loss", loss}, {"mirror", mirror}, {"relabel", relabel}, {"previous_action", previous_action},
           {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
@@ -315,7 +316,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   ExperimentConfig c;
   static const std::set<std::string> keys = {"name", "description", "algos", "models", "modes", "rounds",
                                              "episodes_per_round", "epochs", "eval_episodes",
-                                             "curve_eval_episodes", "seed", "oracle", "batch", "lr", "loss",
+                                             "curve_eval_episodes", "seed", "oracle", "batch", "lr", "lr_end", "loss",
                                              "mirror", "relabel", "previous_action", "val_fraction", "env",
                                              "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
@@ -334,6 +335,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.oracle = j.value("oracle", c.oracle);
     c.batch = integer_key(j, "batch", c.batch);
     c.lr = j.value("lr", c.lr);
+    c.lr_end = j.value("lr_end", c.lr_end);
     c.loss = j.value("loss", c.loss);
     if (j.contains("mirror")) {
       if (!j.at("mirror").is_boolean()) throw std::invalid_argument("experiment config: mirror must be true or false");

@@ -86,6 +86,7 @@ struct ExperimentConfig {
   std::string oracle = "direct";  // oracle variant: labels and the upper-bound row
   int batch = 32;
   double lr = 7e-4;
+  double lr_end = 0;              // > 0: each round's rate falls linearly to this
   std::string loss = "huber";
   bool mirror = false;            // mirrored training states (direct oracle only)
   double relabel = 0;             // share of training states relabelled with other objects

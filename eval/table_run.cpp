@@ -71,6 +71,7 @@ train::DaggerOptions dagger_options(const ExperimentConfig& c, const std::string
   o.env = c.env;
   o.batch = c.batch;
   o.lr = c.lr;
+  o.lr_end = c.lr_end;
   o.loss = train::parse_loss_kind(c.loss);
   o.mirror = c.mirror;
   o.relabel = c.relabel;

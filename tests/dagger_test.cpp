@@ -216,12 +216,15 @@ TEST_F(DaggerTest, RelabelReachesEveryRoundsTraining) {
   EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
-// The previous-action network through the loop: every round trains it (its learner acts in
-// the later rounds' rollouts), and a run folder refuses to resume with the option changed.
-TEST_F(DaggerTest, PreviousActionReachesEveryRoundsNetwork) {
+// The previous-action network and the falling learning rate through the loop: every round
+// trains with them (the network's learner acts in the later rounds' rollouts), and a run
+// folder refuses to resume with an option changed.
+TEST_F(DaggerTest, PreviousActionAndLrEndReachEveryRound) {
   DaggerOptions o = tiny(ImitationAlgo::dagger, path("previous"));
   o.rounds = 2;
   o.previous_action = true;
+  o.epochs = 2;  // the last of them at lr_end
+  o.lr_end = o.lr / 10;
   const DaggerResult r = run_dagger(o);
   ASSERT_EQ(r.rounds.size(), 2u);
   EXPECT_GT(r.rounds[1].learner_steps, 0u);
@@ -229,9 +232,12 @@ TEST_F(DaggerTest, PreviousActionReachesEveryRoundsNetwork) {
     const Checkpoint header = load_checkpoint_header(ck);
     EXPECT_EQ(json::parse(header.model_config_json).at("previous_action"), true) << ck;
     EXPECT_EQ(json::parse(header.train_config_json).at("previous_action"), true) << ck;
+    EXPECT_DOUBLE_EQ(json::parse(header.train_config_json).at("lr_end").get<double>(), o.lr / 10) << ck;
+    EXPECT_DOUBLE_EQ(json::parse(load_checkpoint(ck).optimizer_json).at("lr").get<double>(), o.lr / 10) << ck;
     EXPECT_TRUE(load_model(ck)->config().previous_action) << ck;
   }
   EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["previous_action"], true);
+  EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("lr_end"));
   EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("previous_action"))
       << "absent when unused, so earlier run folders still resume";
   o.previous_action = false;

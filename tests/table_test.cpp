@@ -179,6 +179,8 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_TRUE(ExperimentConfig::from_json({{"previous_action", true}}).previous_action);
   EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).previous_action);
   EXPECT_THROW(ExperimentConfig::from_json({{"previous_action", 1}}), std::invalid_argument);
+  EXPECT_EQ(ExperimentConfig::from_json({{"lr_end", 4e-5}}).lr_end, 4e-5);
+  EXPECT_THROW(ExperimentConfig::from_json({{"lr_end", -1}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::load("/nonexistent/x.json"), std::runtime_error);
   ExperimentConfig c = ExperimentConfig::from_json({{"env", {{"width", 75}, {"height", 42}}}, {"rounds", 2}});
   EXPECT_EQ(c.env.width, 75);

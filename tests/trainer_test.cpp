@@ -15,6 +15,7 @@
 #include <set>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
 #include "tests/scratch_test.hpp"
 #include "bench/train_memory_bench.hpp"
 #include "generator/catalog.hpp"
@@ -236,6 +237,46 @@ TEST_F(TrainerTest, ResumeEqualsAnUninterruptedRun) {
   o.model = ModelKind::gated_attention;
   o.data = {dataset("other", 2)};
   EXPECT_TRUE(contains(error_of([&] { train(o); }), "cannot resume on other data")) << error_of([&] { train(o); });
+}
+
+// --lr-end: the rate falls linearly over the epochs, ends at lr_end, and a run stopped
+// part-way resumes to the uninterrupted run's weights.
+TEST_F(TrainerTest, LrEndFallsLinearlyAndResumesExactly) {
+  const std::string d = dataset("d");
+  TrainOptions o = options(d, path("whole.h5"));
+  o.epochs = 3;
+  o.lr = 3e-4;
+  o.lr_end = 1e-4;
+  EXPECT_DOUBLE_EQ(epoch_lr(o, 0), 3e-4);
+  EXPECT_DOUBLE_EQ(epoch_lr(o, 1), 2e-4);
+  EXPECT_DOUBLE_EQ(epoch_lr(o, 2), 1e-4);
+  train(o);
+  const Checkpoint whole = load_checkpoint(path("whole.h5"));
+  EXPECT_DOUBLE_EQ(nlohmann::json::parse(whole.optimizer_json).at("lr").get<double>(), 1e-4);
+
+  // Stopped in its second epoch (the checkpoint holds epoch 1), then resumed.
+  o.out = path("part.h5");
+  o.on_batch = [](int epoch, size_t, double, Model&) {
+    if (epoch == 2) throw std::runtime_error("stop");
+  };
+  EXPECT_THROW(train(o), std::runtime_error);
+  EXPECT_EQ(load_checkpoint(path("part.h5")).epoch, 1);
+  o.on_batch = nullptr;
+  o.resume = path("part.h5");
+  train(o);
+  expect_same_tensors(whole, load_checkpoint(path("part.h5")));
+
+  // A constant rate is another run; resuming across the change is refused.
+  o.resume.clear();
+  o.lr_end = 0;
+  EXPECT_DOUBLE_EQ(epoch_lr(o, 2), 3e-4);
+  o.out = path("constant.h5");
+  train(o);
+  EXPECT_NE(whole.parameters[0].values, load_checkpoint(path("constant.h5")).parameters[0].values);
+  o.resume = path("part.h5");
+  EXPECT_NE(error_of([&] { train(o); }).find("--lr-end"), std::string::npos);
+  o.lr_end = -1;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
 TEST_F(TrainerTest, ZeroEpochsWritesTheInitialisedCheckpoint) {

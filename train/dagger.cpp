@@ -99,6 +99,7 @@ void DaggerOptions::validate() const {
   parse_oracle_variant(oracle);  // throws for an unknown variant
   require(batch >= 1, "--batch must be at least 1");
   require(std::isfinite(lr) && lr > 0, "--lr must be a positive number");
+  require(std::isfinite(lr_end) && lr_end >= 0, "--lr-end must be a positive number (or 0: a constant --lr)");
   require(std::isfinite(val_fraction) && val_fraction >= 0 && val_fraction < 1, "--val-fraction must be in [0, 1)");
   require(!mirror || oracle == "direct",
           "--mirror needs the direct oracle: the scan oracle always turns left to search, which a mirror would contradict");
@@ -116,6 +117,7 @@ json DaggerOptions::to_json() const {
   // Recorded only when used, so that run folders of earlier versions still resume.
   if (relabel > 0) j["relabel"] = relabel;
   if (previous_action) j["previous_action"] = true;
+  if (lr_end > 0) j["lr_end"] = lr_end;
   return j;
 }
 
@@ -250,6 +252,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
       t.epochs = o.epochs;
       t.batch = o.batch;
       t.lr = o.lr;
+      t.lr_end = o.lr_end;
       t.loss = o.loss;
       t.mirror = o.mirror;
       t.relabel = o.relabel;

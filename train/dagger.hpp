@@ -51,6 +51,7 @@ struct DaggerOptions {
   EnvConfig env;                   // image size etc.
   int batch = 32;
   double lr = 7e-4;
+  double lr_end = 0;               // > 0: each round's rate falls linearly to this (TrainOptions)
   LossKind loss = LossKind::huber;
   bool mirror = false;             // mirrored training states (TrainOptions::mirror); direct oracle only
   double relabel = 0;              // share of training states relabelled (TrainOptions::relabel)

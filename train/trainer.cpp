@@ -136,6 +136,15 @@ bool all_finite(const Model& model) {
   return true;
 }
 
+}  // namespace
+
+double epoch_lr(const TrainOptions& o, int epoch) {
+  if (o.lr_end <= 0 || o.epochs <= 1) return o.lr;
+  return o.lr + (o.lr_end - o.lr) * epoch / (o.epochs - 1);
+}
+
+namespace {
+
 RMSPropOptions rmsprop_options(const TrainOptions& o) {
   RMSPropOptions r;
   r.lr = o.lr;
@@ -163,6 +172,7 @@ void require_same_run(const std::string& path, const TrainOptions& now, const Tr
   differs("--seed", std::to_string(now.seed), std::to_string(then.seed));
   differs("--batch", std::to_string(now.batch), std::to_string(then.batch));
   differs("--lr", num(now.lr), num(then.lr));
+  differs("--lr-end", num(now.lr_end), num(then.lr_end));
   differs("--alpha", num(now.alpha), num(then.alpha));
   differs("--eps", num(now.eps), num(then.eps));
   differs("--momentum", num(now.momentum), num(then.momentum));
@@ -186,6 +196,7 @@ void TrainOptions::validate() const {
   require(epochs >= 0, "--epochs must be at least 0, got " + std::to_string(epochs));
   require(batch >= 1, "--batch must be at least 1, got " + std::to_string(batch));
   require(std::isfinite(lr) && lr > 0, "--lr must be a positive number");
+  require(std::isfinite(lr_end) && lr_end >= 0, "--lr-end must be a positive number (or 0: a constant --lr)");
   require(std::isfinite(alpha) && alpha >= 0 && alpha < 1, "--alpha must be in [0, 1)");
   require(std::isfinite(eps) && eps > 0, "--eps must be positive");
   require(std::isfinite(momentum) && momentum >= 0, "--momentum must be at least 0");
@@ -202,6 +213,7 @@ std::string TrainOptions::to_json() const {
                {"epochs", epochs},
                {"batch", batch},
                {"lr", lr},
+               {"lr_end", lr_end},
                {"alpha", alpha},
                {"eps", eps},
                {"momentum", momentum},
@@ -227,6 +239,7 @@ TrainOptions TrainOptions::from_json(const std::string& text) {
     if (j.contains("epochs")) o.epochs = j["epochs"].get<int>();
     if (j.contains("batch")) o.batch = j["batch"].get<int>();
     if (j.contains("lr")) o.lr = j["lr"].get<double>();
+    if (j.contains("lr_end")) o.lr_end = j["lr_end"].get<double>();
     if (j.contains("alpha")) o.alpha = j["alpha"].get<double>();
     if (j.contains("eps")) o.eps = j["eps"].get<double>();
     if (j.contains("momentum")) o.momentum = j["momentum"].get<double>();
@@ -369,6 +382,7 @@ TrainResult train(const TrainOptions& options) {
   const int batch = static_cast<int>(std::min<size_t>(options.batch, split.train.size()));
   for (int epoch = start_epoch; epoch < options.epochs; ++epoch) {
     const auto t0 = Clock::now();
+    optimiser.set_lr(epoch_lr(options, epoch));
     double loss_sum = 0;
     size_t samples = 0;
     {  // The stream's reader thread ends with this scope.
@@ -426,7 +440,12 @@ TrainResult train(const TrainOptions& options) {
                     "epoch %d/%d  train loss %.5f  val loss %.5f  val accuracy %.4f  %.1f samples/s  %s",
                     report.epoch, options.epochs, report.train_loss, report.val_loss, report.val_accuracy,
                     report.samples_per_second, duration_text(report.seconds).c_str());
-    progress.line(line);
+    std::string text = line;
+    if (options.lr_end > 0) {  // the schedule's rate this epoch
+      std::snprintf(line, sizeof line, "  lr %.3g", epoch_lr(options, epoch));
+      text += line;
+    }
+    progress.line(text);
   }
   result.epochs_done = std::max(start_epoch, options.epochs);
   return result;

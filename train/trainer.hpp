@@ -21,6 +21,9 @@ struct TrainOptions {
   int epochs = 10;           // total epochs (a resumed run counts those already done)
   int batch = 32;            // a batch larger than the training set takes all of it
   double lr = 1e-4;          // RMSProp learning rate (docs/training.md: why not larger)
+  // When > 0: the learning rate falls linearly, epoch by epoch, from lr in the first epoch to
+  // lr_end in the last of `epochs` (so a resume must keep --epochs to continue the same run).
+  double lr_end = 0;
   double alpha = 0.99;       // RMSProp smoothing
   double eps = 1e-8;         // RMSProp epsilon, outside the square root (PyTorch)
   double momentum = 0;
@@ -74,6 +77,9 @@ struct TrainResult {
   int epochs_done = 0;
   std::string checkpoint;  // options.out
 };
+
+// The learning rate of 0-based `epoch`: lr, or the linear schedule towards lr_end.
+double epoch_lr(const TrainOptions& options, int epoch);
 
 // A non-finite loss: the run stops and options.out keeps the last good checkpoint.
 class TrainingDiverged : public std::runtime_error {
