@@ -64,6 +64,9 @@ void add_dagger(CLI::App& root) {
                   "Share of training states shown, per epoch, with another training instruction that picks out one "
                   "object of the scene, labelled with the oracle's action towards that object (0: none)")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_flag("--drop-repeats", o.drop_repeats,
+                "Train each round on each distinct state of an episode once: a looping learner records the "
+                "same states until T");
   cmd->add_flag("--previous-action", o.previous_action,
                 "Also feed the network the action that led to each state (not the paper's network; "
                 "docs/model.md)");

@@ -59,6 +59,9 @@ void add_train(CLI::App& root) {
                   "Share of training states shown, per epoch, with another training instruction that picks out one "
                   "object of the scene, labelled with the oracle's action towards that object (0: none)")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_flag("--drop-repeats", o.drop_repeats,
+                "Leave out states that repeat an earlier state of their episode (same frame and label): the "
+                "rows a looping learner records in a DAgger round");
   cmd->add_flag("--previous-action", o.previous_action,
                 "Also feed the network the action that led to each state (a one-hot into fc; not the paper's "
                 "network): enough memory to tell a state it came back to from the first visit");
@@ -102,6 +105,7 @@ void add_train(CLI::App& root) {
       if (!given("--mirror")) o.mirror = then.mirror;
       if (!given("--relabel")) o.relabel = then.relabel;
       if (!given("--previous-action")) o.previous_action = then.previous_action;
+      if (!given("--drop-repeats")) o.drop_repeats = then.drop_repeats;
       if (!given("--out")) o.out = o.resume;
     } else {
       if (data->count() == 0) throw CLI::RequiredError("--data");
@@ -119,6 +123,7 @@ void add_train(CLI::App& root) {
                           {"samples_per_second", e.samples_per_second}});
       std::printf("%s\n", nlohmann::json({{"checkpoint", r.checkpoint}, {"epochs_done", r.epochs_done},
                                           {"train_states", r.train_states}, {"validation_states", r.validation_states},
+                                          {"repeats_dropped", r.repeats_dropped},
                                           {"train_episodes", r.train_episodes},
                                           {"validation_episodes", r.validation_episodes}, {"epochs", epochs}})
                               .dump()

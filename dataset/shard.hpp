@@ -65,6 +65,8 @@ class ShardReader {
   const std::vector<StepRecord>& steps() const;
   size_t num_steps() const;
   size_t frame_bytes() const;  // height * width * 3
+  // CRC-32 of every frame's stored chunk (/checksums/frames), in step order.
+  const std::vector<uint32_t>& frame_checksums() const;
   // Copies the frame of step `index` into out (height * width * 3 bytes). Decompresses
   // that one chunk only and checks its checksum. Thread-safe.
   void read_frame(size_t index, uint8_t* out) const;

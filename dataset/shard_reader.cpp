@@ -268,6 +268,7 @@ const std::vector<EpisodeRecord>& ShardReader::episodes() const { return impl_->
 const std::vector<StepRecord>& ShardReader::steps() const { return impl_->steps; }
 size_t ShardReader::num_steps() const { return impl_->steps.size(); }
 size_t ShardReader::frame_bytes() const { return impl_->frame_bytes; }
+const std::vector<uint32_t>& ShardReader::frame_checksums() const { return impl_->frame_crc; }
 
 CompressedFrame ShardReader::Impl::read_stored(size_t index) const {
   if (index >= steps.size())

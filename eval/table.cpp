@@ -286,7 +286,7 @@ json ExperimentConfig::to_json() const {
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle}, {"batch", batch},
           {"lr", lr}, {"lr_end", lr_end}, {"loss", loss}, {"mirror", mirror}, {"relabel", relabel}, {"previous_action", previous_action},
-          {"val_fraction", val_fraction}, {"env", env.to_json()}};
+          {"drop_repeats", drop_repeats}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
 namespace {
@@ -317,7 +317,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   static const std::set<std::string> keys = {"name", "description", "algos", "models", "modes", "rounds",
                                              "episodes_per_round", "epochs", "eval_episodes",
                                              "curve_eval_episodes", "seed", "oracle", "batch", "lr", "lr_end", "loss",
-                                             "mirror", "relabel", "previous_action", "val_fraction", "env",
+                                             "mirror", "relabel", "previous_action", "drop_repeats", "val_fraction", "env",
                                              "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key " + quoted(it.key()));
@@ -345,6 +345,11 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
       if (!j.at("previous_action").is_boolean())
         throw std::invalid_argument("experiment config: previous_action must be true or false");
       c.previous_action = j.at("previous_action").get<bool>();
+    }
+    if (j.contains("drop_repeats")) {
+      if (!j.at("drop_repeats").is_boolean())
+        throw std::invalid_argument("experiment config: drop_repeats must be true or false");
+      c.drop_repeats = j.at("drop_repeats").get<bool>();
     }
     c.val_fraction = j.value("val_fraction", c.val_fraction);
     c.relabel = j.value("relabel", c.relabel);

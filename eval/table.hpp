@@ -91,6 +91,7 @@ struct ExperimentConfig {
   bool mirror = false;            // mirrored training states (direct oracle only)
   double relabel = 0;             // share of training states relabelled with other objects
   bool previous_action = false;   // networks that also read the previous action
+  bool drop_repeats = false;      // train on each distinct state of an episode once
   double val_fraction = 0.05;     // episodes held out of each round's training (validation line)
   EnvConfig env;                  // image size etc.; default: the paper's 300x168
 

@@ -118,6 +118,7 @@ json DaggerOptions::to_json() const {
   if (relabel > 0) j["relabel"] = relabel;
   if (previous_action) j["previous_action"] = true;
   if (lr_end > 0) j["lr_end"] = lr_end;
+  if (drop_repeats) j["drop_repeats"] = true;
   return j;
 }
 
@@ -257,6 +258,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
       t.mirror = o.mirror;
       t.relabel = o.relabel;
       t.previous_action = o.previous_action;
+      t.drop_repeats = o.drop_repeats;
       t.val_fraction = o.val_fraction;
       t.seed = o.seed;
       t.threads = o.threads;

@@ -56,6 +56,7 @@ struct DaggerOptions {
   bool mirror = false;             // mirrored training states (TrainOptions::mirror); direct oracle only
   double relabel = 0;              // share of training states relabelled (TrainOptions::relabel)
   bool previous_action = false;    // the network also reads the previous action (TrainOptions)
+  bool drop_repeats = false;       // train on each distinct state of an episode once (TrainOptions)
   double val_fraction = 0.05;      // episodes held out of training for the validation line
   int threads = 0;                 // 0: every core (results are reproducible per thread count)
   std::string out_dir;             // RUN_DIR

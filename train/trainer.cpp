@@ -18,6 +18,7 @@
 #include "train/model_state.hpp"
 #include "train/nn/threads.hpp"
 #include "train/relabel.hpp"
+#include "train/repeats.hpp"
 
 namespace raygate::train {
 namespace {
@@ -182,6 +183,7 @@ void require_same_run(const std::string& path, const TrainOptions& now, const Tr
   differs("--mirror", now.mirror ? "true" : "false", then.mirror ? "true" : "false");
   differs("--relabel", num(now.relabel), num(then.relabel));
   differs("--previous-action", now.previous_action ? "true" : "false", then.previous_action ? "true" : "false");
+  differs("--drop-repeats", now.drop_repeats ? "true" : "false", then.drop_repeats ? "true" : "false");
 }
 
 uint64_t init_seed(uint64_t seed) {
@@ -225,6 +227,7 @@ std::string TrainOptions::to_json() const {
                {"mirror", mirror},
                {"relabel", relabel},
                {"previous_action", previous_action},
+               {"drop_repeats", drop_repeats},
                {"warm_start", warm_start}})
       .dump();
 }
@@ -251,6 +254,7 @@ TrainOptions TrainOptions::from_json(const std::string& text) {
     if (j.contains("mirror")) o.mirror = j["mirror"].get<bool>();
     if (j.contains("relabel")) o.relabel = j["relabel"].get<double>();
     if (j.contains("previous_action")) o.previous_action = j["previous_action"].get<bool>();
+    if (j.contains("drop_repeats")) o.drop_repeats = j["drop_repeats"].get<bool>();
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("training config: ") + e.what());
   }
@@ -284,7 +288,16 @@ TrainResult train(const TrainOptions& options) {
 
   TrainingData data(options.data);
   if (options.mirror) require_mirror_symmetric_labels(data);
-  const DataSplit split = split_by_episode(data, options.val_fraction, options.seed);
+  DataSplit split = split_by_episode(data, options.val_fraction, options.seed);
+  size_t repeats = 0;
+  if (options.drop_repeats) {
+    const size_t before = split.train.size() + split.validation.size();
+    split.train = without_repeats(data, split.train, options.previous_action);
+    split.validation = without_repeats(data, split.validation, options.previous_action);
+    repeats = before - split.train.size() - split.validation.size();
+    progress.line("left out " + std::to_string(repeats) + " of " + std::to_string(before) +
+                  " states that repeat an earlier one of their episode");
+  }
   std::unique_ptr<Relabels> relabels;
   if (options.relabel > 0) {
     const auto t0 = Clock::now();
@@ -303,6 +316,7 @@ TrainResult train(const TrainOptions& options) {
   result.checkpoint = options.out;
   result.train_states = split.train.size();
   result.validation_states = split.validation.size();
+  result.repeats_dropped = repeats;
   {
     std::vector<std::vector<char>> seen(data.shards().size());
     for (size_t s = 0; s < seen.size(); ++s) seen[s].assign(data.shards()[s].episodes().size(), 0);

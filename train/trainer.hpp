@@ -43,6 +43,9 @@ struct TrainOptions {
   double relabel = 0;
   // The network also reads the previous action (ModelConfig::previous_action).
   bool previous_action = false;
+  // Leave out the states that repeat an earlier one of their episode as a training sample
+  // (train/repeats.hpp: a looping learner's DAgger rows), in training and validation.
+  bool drop_repeats = false;
   std::string out;           // checkpoint written at the end of every epoch (required)
   std::string resume;        // continue this checkpoint: weights, optimiser, epoch, history
   std::string warm_start;    // start from this checkpoint's weights (and optimiser state),
@@ -74,6 +77,7 @@ struct TrainResult {
   std::vector<EpochReport> epochs;  // every epoch so far, resumed ones included
   size_t train_states = 0, validation_states = 0;
   size_t train_episodes = 0, validation_episodes = 0;
+  size_t repeats_dropped = 0;  // with drop_repeats: states left out of both sides
   int epochs_done = 0;
   std::string checkpoint;  // options.out
 };
