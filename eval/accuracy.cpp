@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iterator>
+#include <map>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -71,19 +72,41 @@ std::vector<TypeScore> score_by_target_type(const std::vector<EpisodeResult>& re
   return scores;
 }
 
+std::vector<InstructionScore> score_by_instruction(const std::vector<EpisodeResult>& results,
+                                                   const EpisodeSource& source, const Catalog& catalog) {
+  std::map<int, InstructionScore> by_id;
+  for (size_t i = 0; i < results.size(); ++i) {
+    const int id = source(i).instruction_id;
+    InstructionScore& s = by_id[id];
+    s.instruction_id = id;
+    s.text = catalog.instruction(id).text;
+    s.episodes += 1;
+    s.successes += results[i].outcome == Outcome::Success;
+  }
+  std::vector<InstructionScore> scores;
+  for (auto& [id, s] : by_id) scores.push_back(std::move(s));
+  return scores;
+}
+
 nlohmann::json AccuracyReport::to_json() const {
   nlohmann::json types = nlohmann::json::object();
   for (const TypeScore& s : by_target_type)
     types[s.type] = {{"episodes", s.episodes},
                      {"successes", s.successes},
                      {"accuracy", s.episodes ? double(s.successes) / double(s.episodes) : 0.0}};
+  nlohmann::json instructions = nlohmann::json::object();
+  for (const InstructionScore& s : by_instruction)
+    instructions[s.text] = {{"episodes", s.episodes},
+                            {"successes", s.successes},
+                            {"accuracy", s.episodes ? double(s.successes) / double(s.episodes) : 0.0}};
   return {{"accuracy", accuracy},       {"ci_low", ci_low},
           {"ci_high", ci_high},         {"episodes", episodes},
           {"successes", successes},     {"mean_length", mean_length},
           {"wrong_object_rate", wrong_object_rate}, {"timeout_rate", timeout_rate},
           {"looped_timeout_rate", looped_timeout_rate},
           {"mode", mode},               {"split", split},
-          {"policy", policy},           {"by_target_type", types}};
+          {"policy", policy},           {"by_target_type", types},
+          {"by_instruction", instructions}};
 }
 
 std::string AccuracyReport::to_text() const {
@@ -102,6 +125,23 @@ std::string AccuracyReport::to_text() const {
     for (const TypeScore& s : by_target_type) {
       std::snprintf(b, sizeof b, " %s %llu/%llu", s.type.c_str(), static_cast<unsigned long long>(s.successes),
                     static_cast<unsigned long long>(s.episodes));
+      text += b;
+    }
+    text += "\n";
+  }
+  // The five with the lowest accuracy among those that failed at all (ties keep id order).
+  std::vector<const InstructionScore*> failing;
+  for (const InstructionScore& s : by_instruction)
+    if (s.successes < s.episodes) failing.push_back(&s);
+  std::stable_sort(failing.begin(), failing.end(), [](const InstructionScore* a, const InstructionScore* b) {
+    return double(a->successes) * double(b->episodes) < double(b->successes) * double(a->episodes);
+  });
+  if (!failing.empty()) {
+    text += "hardest instructions:";
+    for (size_t i = 0; i < failing.size() && i < 5; ++i) {
+      std::snprintf(b, sizeof b, "%s \"%s\" %llu/%llu", i ? "," : "", failing[i]->text.c_str(),
+                    static_cast<unsigned long long>(failing[i]->successes),
+                    static_cast<unsigned long long>(failing[i]->episodes));
       text += b;
     }
     text += "\n";
@@ -127,6 +167,7 @@ AccuracyReport evaluate_accuracy(const EvalOptions& o, Policy& policy, RolloutSi
   const auto results = run_rollouts(o.config, o.episodes, source, policies, ro, &loops);
   AccuracyReport report = summarize(results, policy.name(), o.mode, o.split);
   report.by_target_type = score_by_target_type(results, source);
+  report.by_instruction = score_by_instruction(results, source);
   report.looped_timeouts = loops.looped_timeouts();
   report.looped_timeout_rate = report.episodes ? double(report.looped_timeouts) / double(report.episodes) : 0.0;
   return report;

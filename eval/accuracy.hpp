@@ -47,6 +47,14 @@ struct TypeScore {
   uint64_t episodes = 0, successes = 0;
 };
 
+// Episodes and successes per instruction: superlatives ("largest object") and small
+// targets are where a network's grounding fails (docs/experiments.md).
+struct InstructionScore {
+  int instruction_id = 0;
+  std::string text;  // "Go to the largest object"
+  uint64_t episodes = 0, successes = 0;
+};
+
 struct AccuracyReport {
   std::string policy, mode, split;
   uint64_t episodes = 0, successes = 0, wrong_object = 0, timeouts = 0;
@@ -58,12 +66,15 @@ struct AccuracyReport {
   uint64_t looped_timeouts = 0;
   double looped_timeout_rate = 0;
   std::vector<TypeScore> by_target_type;  // filled by evaluate_accuracy, in catalog type order
+  // Filled by evaluate_accuracy: the instructions evaluated, in instruction id order.
+  std::vector<InstructionScore> by_instruction;
 
   // {"accuracy", "ci_low", "ci_high", "episodes", "mean_length", "wrong_object_rate",
   //  "timeout_rate", "looped_timeout_rate", "mode", "split", "policy",
-  //  "by_target_type": {type: {episodes, successes, accuracy}}, ...}
+  //  "by_target_type": {type: {episodes, successes, accuracy}},
+  //  "by_instruction": {text: {episodes, successes, accuracy}}, ...}
   nlohmann::json to_json() const;
-  std::string to_text() const;  // a few readable lines
+  std::string to_text() const;  // a few readable lines, with the five hardest instructions
 };
 
 AccuracyReport summarize(const std::vector<EpisodeResult>& results, const std::string& policy, Mode mode,
@@ -72,6 +83,11 @@ AccuracyReport summarize(const std::vector<EpisodeResult>& results, const std::s
 // Per target type, over the episodes `source` made (results[i] is episode source(i)).
 std::vector<TypeScore> score_by_target_type(const std::vector<EpisodeResult>& results, const EpisodeSource& source,
                                             const Catalog& catalog = Catalog::standard());
+
+// Per instruction, over the episodes `source` made; only instructions with episodes.
+std::vector<InstructionScore> score_by_instruction(const std::vector<EpisodeResult>& results,
+                                                   const EpisodeSource& source,
+                                                   const Catalog& catalog = Catalog::standard());
 
 // Runs the policy greedily on options.episodes evaluation episodes. `sink`, when given,
 // receives every episode (with steps; with frames when `record_frames`), e.g. for videos.

@@ -130,6 +130,47 @@ TEST(Eval, ScoresByTheTargetsType) {
   EXPECT_NE(r.to_text().find("accuracy by target type: torch "), std::string::npos);
 }
 
+TEST(Eval, ScoresByInstruction) {
+  const Catalog& catalog = Catalog::standard();
+  const int keycard = catalog.find_instruction("keycard").id, pillar = catalog.find_instruction("red pillar").id;
+  const EpisodeSource source = [&](size_t i) {
+    return make_episode(EnvConfig{}, Mode::Easy, Split::Train, 100 + i, i < 3 ? keycard : pillar);
+  };
+  const std::vector<EpisodeResult> results = {
+      {Outcome::Success, 4, 0}, {Outcome::WrongObject, 3, 1}, {Outcome::Success, 5, 2}, {Outcome::Timeout, 30, -1}};
+  const std::vector<InstructionScore> s = score_by_instruction(results, source);
+  ASSERT_EQ(s.size(), 2u);  // only the instructions evaluated, in id order
+  EXPECT_EQ(s[0].instruction_id, std::min(keycard, pillar));
+  const InstructionScore& k = s[0].instruction_id == keycard ? s[0] : s[1];
+  const InstructionScore& p = s[0].instruction_id == keycard ? s[1] : s[0];
+  EXPECT_EQ(k.text, "Go to the keycard");
+  EXPECT_EQ(k.episodes, 3u);
+  EXPECT_EQ(k.successes, 2u);
+  EXPECT_EQ(p.episodes, 1u);
+  EXPECT_EQ(p.successes, 0u);
+
+  AccuracyReport r = summarize(results, "test", Mode::Easy, Split::Train);
+  r.by_instruction = s;
+  EXPECT_EQ(r.to_json().at("by_instruction").at("Go to the keycard").at("successes"), 2);
+  EXPECT_NE(r.to_text().find("hardest instructions: \"Go to the red pillar\" 0/1, \"Go to the keycard\" 2/3"),
+            std::string::npos)
+      << r.to_text();
+
+  // Through evaluate_accuracy: every training instruction's episodes add up to the total.
+  Oracle oracle(EnvConfig{});
+  EvalOptions o;
+  o.episodes = 200;
+  const AccuracyReport e = evaluate_accuracy(o, oracle);
+  uint64_t episodes = 0;
+  for (const InstructionScore& i : e.by_instruction) {
+    EXPECT_EQ(catalog.instruction(i.instruction_id).split, Split::Train) << i.text;
+    episodes += i.episodes;
+  }
+  EXPECT_EQ(episodes, 200u);
+  EXPECT_GT(e.by_instruction.size(), 40u);
+  EXPECT_EQ(e.to_text().find("hardest instructions"), std::string::npos) << "the oracle fails none";
+}
+
 TEST(Eval, SameResultForAnyThreadCount) {
   Oracle oracle(EnvConfig{}, OracleVariant::Scan);
   EvalOptions o;
