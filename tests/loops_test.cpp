@@ -8,6 +8,7 @@
 
 #include "eval/accuracy.hpp"
 #include "eval/loops.hpp"
+#include "tests/swaying_policy.hpp"
 
 namespace raygate {
 namespace {
@@ -28,22 +29,6 @@ TEST(Loops, APoseRevisitedIsALoop) {
   EXPECT_TRUE(revisits_a_pose({at(10, 20, M_PI), at(40, 20, 0), at(10, 20, -M_PI)}));
   EXPECT_FALSE(revisits_a_pose({}));
 }
-
-// Reads true state: turns left at its start heading and right anywhere else, so it sways
-// between two poses forever.
-class Swaying final : public Policy {
- public:
-  void act(const std::vector<Observation>& batch, std::vector<Action>& actions) override {
-    actions.clear();
-    for (const Observation& o : batch) {
-      const double start = initial_state(*o.episode).pose.heading;
-      actions.push_back(std::abs(wrap_angle(o.state->pose.heading - start)) < 1e-9 ? Action::TurnLeft
-                                                                                                 : Action::TurnRight);
-    }
-  }
-  bool needs_frames() const override { return false; }
-  std::string name() const override { return "swaying"; }
-};
 
 // Always turns left: 25 degrees a step comes back to its heading only after 72 steps, past T = 30.
 class Spinning final : public Policy {

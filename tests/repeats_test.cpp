@@ -8,27 +8,12 @@
 #include "generator/world.hpp"
 #include "oracle/oracle.hpp"
 #include "tests/scratch_test.hpp"
+#include "tests/swaying_policy.hpp"
 #include "train/repeats.hpp"
 #include "train/trainer.hpp"
 
 namespace raygate::train {
 namespace {
-
-// Reads true state: turns left at its start heading and right anywhere else, so it sways
-// between two poses until T.
-class Swaying final : public Policy {
- public:
-  void act(const std::vector<Observation>& batch, std::vector<Action>& actions) override {
-    actions.clear();
-    for (const Observation& o : batch) {
-      const double start = initial_state(*o.episode).pose.heading;
-      actions.push_back(std::abs(wrap_angle(o.state->pose.heading - start)) < 1e-9 ? Action::TurnLeft
-                                                                                     : Action::TurnRight);
-    }
-  }
-  bool needs_frames() const override { return false; }
-  std::string name() const override { return "swaying"; }
-};
 
 class RepeatsTest : public ScratchTest {
  protected:
