@@ -53,7 +53,8 @@ void add_eval(CLI::App& root) {
   cmd->add_option("--threads", f->threads, "threads (0 = all cores)")->capture_default_str();
   cmd->add_option("--batch", f->batch, "episodes stepped in lockstep")->capture_default_str();
   cmd->add_flag("--json", f->json, "print one JSON object (keys accuracy, ci_low, ci_high, episodes, mean_length, "
-                                   "wrong_object_rate, timeout_rate, looped_timeout_rate, mode, split, policy)");
+                                   "wrong_object_rate, timeout_rate, looped_timeout_rate, mode, split, policy, "
+                                   "by_target_type, by_instruction)");
   cmd->add_option("--video", f->video,
                   "record the first --video-episodes episodes: first-person frames beside the bird's-eye map with "
                   "the trajectory, instruction and outcome captioned; out.mp4 (mp4v; a PNG strip if no writer "
