@@ -37,7 +37,8 @@ void add_train(CLI::App& root) {
   cmd->add_option("--batch", o.batch, "Minibatch size (larger than the data: all of it)")
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--lr", o.lr, "RMSProp learning rate")->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--lr-end", o.lr_end, "Learning rate in the last epoch: the rate falls linearly, epoch by epoch, from --lr (0: constant)")
+  cmd->add_option("--lr-end", o.lr_end,
+                  "Learning rate in the last epoch: the rate falls linearly, epoch by epoch, from --lr (0: constant)")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--alpha", o.alpha, "RMSProp smoothing constant")->capture_default_str()->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--eps", o.eps, "RMSProp epsilon (added outside the square root, as PyTorch)")

@@ -31,11 +31,13 @@ std::vector<StateRef> without_repeats(const TrainingData& data, const std::vecto
     bool repeat = false;
     if (!same_key.empty()) {  // a checksum match: compare the stored bytes (the codec is deterministic)
       const dataset::CompressedFrame chunk = shard.read_chunk(ref.row);
-      for (const StateRef& k : same_key)
-        if (const dataset::CompressedFrame other = shard.read_chunk(k.row); other.raw == chunk.raw && other.bytes == chunk.bytes) {
+      for (const StateRef& k : same_key) {
+        const dataset::CompressedFrame other = shard.read_chunk(k.row);
+        if (other.raw == chunk.raw && other.bytes == chunk.bytes) {
           repeat = true;
           break;
         }
+      }
     }
     if (repeat) continue;
     same_key.push_back(ref);
