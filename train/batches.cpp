@@ -134,6 +134,16 @@ std::vector<uint8_t> mirror_plan(size_t count, uint64_t seed, int epoch) {
   return plan;
 }
 
+int previous_action_at(const dataset::ShardReader& shard, uint32_t row) {
+  const dataset::StepRecord& step = shard.steps().at(row);
+  if (step.step == 0) return previous_action_index(-1);
+  const dataset::StepRecord& before = shard.steps().at(row - 1);
+  if (before.episode != step.episode || before.action > 2)
+    throw dataset::DatasetError(shard.path() + ": step " + std::to_string(row) +
+                                " does not follow its episode's previous step");
+  return before.action;
+}
+
 void mirror_frame(uint8_t* hwc, int height, int width) {
   for (int y = 0; y < height; ++y) {
     uint8_t* row = hwc + static_cast<size_t>(y) * width * 3;
@@ -232,14 +242,7 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
       b.tokens[i].assign(tokens.begin(), tokens.end());
     }
     b.labels[i] = mirrored ? mirror_label(label) : label;
-    int previous = previous_action_index(-1);
-    if (step.step > 0) {
-      const auto& before = shard.steps().at(ref.row - 1);  // an episode's states are consecutive rows
-      if (before.episode != step.episode || before.action > 2)
-        throw dataset::DatasetError(shard.path() + ": step " + std::to_string(ref.row) +
-                                    " does not follow its episode's previous step");
-      previous = before.action;
-    }
+    const int previous = previous_action_at(shard, ref.row);
     b.previous[i] = mirrored ? mirror_label(previous) : previous;
   }
 }

@@ -77,6 +77,10 @@ std::vector<uint8_t> mirror_plan(size_t count, uint64_t seed, int epoch);
 // frame of a state is labelled with the other turn. In place on one uint8 HWC frame.
 void mirror_frame(uint8_t* hwc, int height, int width);
 inline int mirror_label(int action) { return action == 0 ? 1 : action == 1 ? 0 : action; }
+// The previous_action_index of a shard's row: the action of the row before in the same
+// episode (an episode's states are consecutive rows), 3 at its first state. Throws
+// DatasetError when the row before is not that episode's.
+int previous_action_at(const dataset::ShardReader& shard, uint32_t row);
 
 // One minibatch, ready for the networks.
 struct Batch {

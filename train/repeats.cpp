@@ -10,11 +10,6 @@ namespace {
 using SampleKey = std::tuple<uint32_t /*shard*/, uint32_t /*episode*/, uint32_t /*chunk crc*/, int /*label*/,
                              int /*previous action*/>;
 
-int previous_action_of(const dataset::ShardReader& shard, uint32_t row) {
-  const dataset::StepRecord& s = shard.steps()[row];
-  return s.step == 0 ? previous_action_index(-1) : shard.steps()[row - 1].action;
-}
-
 }  // namespace
 
 std::vector<StateRef> without_repeats(const TrainingData& data, const std::vector<StateRef>& states,
@@ -26,7 +21,7 @@ std::vector<StateRef> without_repeats(const TrainingData& data, const std::vecto
     const dataset::ShardReader& shard = data.shards()[ref.shard];
     const dataset::StepRecord& step = shard.steps()[ref.row];
     const SampleKey key{ref.shard, step.episode, shard.frame_checksums()[ref.row], step.oracle_action,
-                        by_previous_action ? previous_action_of(shard, ref.row) : 0};
+                        by_previous_action ? previous_action_at(shard, ref.row) : 0};
     std::vector<StateRef>& same_key = kept[key];
     bool repeat = false;
     if (!same_key.empty()) {  // a checksum match: compare the stored bytes (the codec is deterministic)

@@ -137,15 +137,6 @@ bool all_finite(const Model& model) {
   return true;
 }
 
-}  // namespace
-
-double epoch_lr(const TrainOptions& o, int epoch) {
-  if (o.lr_end <= 0 || o.epochs <= 1) return o.lr;
-  return o.lr + (o.lr_end - o.lr) * epoch / (o.epochs - 1);
-}
-
-namespace {
-
 RMSPropOptions rmsprop_options(const TrainOptions& o) {
   RMSPropOptions r;
   r.lr = o.lr;
@@ -192,6 +183,11 @@ uint64_t init_seed(uint64_t seed) {
 }
 
 }  // namespace
+
+double epoch_lr(const TrainOptions& o, int epoch) {
+  if (o.lr_end <= 0 || o.epochs <= 1) return o.lr;
+  return o.lr + (o.lr_end - o.lr) * epoch / (o.epochs - 1);
+}
 
 void TrainOptions::validate() const {
   require(!data.empty(), "no training data: give at least one dataset folder (--data)");
