@@ -17,6 +17,7 @@ namespace {
 struct EvalFlags {
   std::string policy = "oracle", oracle = "direct", mode, split = "train";
   std::string checkpoint;  // the learned policy of this checkpoint instead of --policy
+  std::string actions = "greedy";  // how the learned policy picks its action
   long long episodes = 500, seed = 0;
   int threads = 0, batch = 64;
   bool json = false;
@@ -28,7 +29,8 @@ struct EvalFlags {
 // The one place that turns flags into the policy under evaluation (a --checkpoint flag
 // for the learned policy belongs here too).
 std::unique_ptr<Policy> make_policy(const EvalFlags& f, const EnvConfig& config) {
-  if (!f.checkpoint.empty()) return train::load_learned_policy(f.checkpoint, f.threads);
+  if (!f.checkpoint.empty())
+    return train::load_learned_policy(f.checkpoint, f.threads, train::parse_action_choice(f.actions));
   if (f.policy == "oracle") return std::make_unique<Oracle>(config, parse_oracle_variant(f.oracle));
   throw std::runtime_error("unknown policy '" + f.policy + "' (expected oracle)");
 }
@@ -43,8 +45,12 @@ void add_eval(CLI::App& root) {
   cmd->add_option("--policy", f->policy, "policy to evaluate: oracle")->capture_default_str();
   cmd->add_option("--oracle", f->oracle, "oracle variant: direct | scan")->capture_default_str();
   cmd->add_option("--checkpoint", f->checkpoint,
-                  "evaluate the greedy learned policy of this checkpoint (raygate train) instead of --policy; "
+                  "evaluate the learned policy of this checkpoint (raygate train) instead of --policy; "
                   "frames are rendered at the checkpoint's image size");
+  cmd->add_option("--actions", f->actions,
+                  "how the learned policy acts: greedy (the most probable action) | sample (drawn from the network's "
+                  "probabilities by a coin of episode seed and step, so reruns agree)")
+      ->capture_default_str()->check(CLI::IsMember({"greedy", "sample"}));
   cmd->add_option("--mode", f->mode, "easy | medium | hard")->required();
   cmd->add_option("--split", f->split, "train (MT: the 55 train instructions) | test (ZSL: the 15 test ones)")
       ->capture_default_str();

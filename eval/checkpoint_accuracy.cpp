@@ -1,12 +1,11 @@
 #include "eval/checkpoint_accuracy.hpp"
 
 #include "train/checkpoint.hpp"
-#include "train/learned_policy.hpp"
 
 namespace raygate::eval {
 
 AccuracyReport evaluate_checkpoint(const std::string& checkpoint, const CheckpointEval& c) {
-  auto policy = train::load_learned_policy(checkpoint, c.threads);
+  auto policy = train::load_learned_policy(checkpoint, c.threads, c.actions);
   if (policy->height() != c.env.height || policy->width() != c.env.width)
     throw train::CheckpointError(checkpoint + ": checkpoint image size " + std::to_string(policy->height()) + "x" +
                                  std::to_string(policy->width()) + ", evaluation renders " +

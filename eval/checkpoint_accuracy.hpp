@@ -1,10 +1,11 @@
 #pragma once
-// The accuracy of a checkpoint's greedy policy on evaluation maps: the bridge from a file to
+// The accuracy of a checkpoint's policy on evaluation maps: the bridge from a file to
 // eval/accuracy.hpp, shared by `raygate dagger` (MT after every round) and `raygate table`.
 #include <cstdint>
 #include <string>
 
 #include "eval/accuracy.hpp"
+#include "train/learned_policy.hpp"
 
 namespace raygate::eval {
 
@@ -15,6 +16,7 @@ struct CheckpointEval {
   uint64_t episodes = 100;
   uint64_t seed = 1;  // evaluation run seed
   int threads = 0;
+  train::ActionChoice actions = train::ActionChoice::greedy;
 };
 
 // Throws train::CheckpointError naming the file when it cannot be read or its image size

@@ -69,6 +69,8 @@ json to_json(const CellResult& c) {
   json j = {{"algo", c.algo}, {"model", c.model}, {"mode", c.mode}, {"mt", to_json(c.mt)},
             {"zsl", to_json(c.zsl)}, {"curve", c.curve}, {"wall_seconds", c.wall_seconds},
             {"run_dir", c.run_dir}};
+  if (c.greedy_mt.episodes > 0) j["greedy_mt"] = to_json(c.greedy_mt);
+  if (c.greedy_zsl.episodes > 0) j["greedy_zsl"] = to_json(c.greedy_zsl);
   if (auto p = paper_number(c.algo, c.model, c.mode)) j["paper"] = {{"mt", p->mt}, {"zsl", p->zsl}};
   return j;
 }
@@ -83,6 +85,8 @@ CellResult cell_from_json(const json& j) {
   c.curve = j.at("curve").get<std::vector<double>>();
   c.wall_seconds = j.value("wall_seconds", 0.0);
   c.run_dir = j.value("run_dir", std::string());
+  if (j.contains("greedy_mt")) c.greedy_mt = score_from_json(j.at("greedy_mt"));
+  if (j.contains("greedy_zsl")) c.greedy_zsl = score_from_json(j.at("greedy_zsl"));
   return c;
 }
 
@@ -133,6 +137,10 @@ std::string to_markdown(const TableResult& t) {
      << " episodes per cell and split. MT: train instructions on MT-eval maps; ZSL: the 15 "
         "test instructions on ZSL-eval maps. *paper*: Chaplot et al. 2018, Table 1 "
         "(imitation learning, 100 episodes, ViZDoom).\n\n";
+  md << (t.actions == "sample"
+             ? "The networks act by sampling from their action probabilities (a coin of episode seed and step); "
+               "the same networks acting greedily are in the second table.\n\n"
+             : "The networks act greedily (the most probable action).\n\n");
   if (!t.command.empty()) md << "Command: `" << t.command << "`\n\n";
 
   md << "| model |";
@@ -162,7 +170,24 @@ std::string to_markdown(const TableResult& t) {
     md << "\n";
   }
 
-  // What the targets ask, computed from the numbers above.
+  if (t.actions == "sample") {
+    md << "\nThe same networks acting greedily, on the same maps:\n\n| model |";
+    for (const std::string& mode : t.modes) md << " " << mode << " MT | " << mode << " ZSL |";
+    md << "\n|---|";
+    for (size_t i = 0; i < t.modes.size(); ++i) md << "---|---|";
+    md << "\n";
+    for (auto& [algo, model] : rows_of(t)) {
+      md << "| " << row_name(algo, model) << " (greedy) |";
+      for (const std::string& mode : t.modes) {
+        const CellResult* c = find_cell(t, algo, model, mode);
+        md << " " << (c ? with_interval(c->greedy_mt) : "-") << " | " << (c ? with_interval(c->greedy_zsl) : "-")
+           << " |";
+      }
+      md << "\n";
+    }
+  }
+
+  // What the targets ask, computed from the numbers of the first table.
   md << "\nChecks:\n\n";
   int at_least = 0, compared = 0;
   for (const CellResult& c : t.cells)
@@ -192,23 +217,27 @@ std::string to_markdown(const TableResult& t) {
 
 std::string to_csv(const TableResult& t) {
   std::ostringstream csv;
-  csv << "algo,model,mode,split,episodes,successes,accuracy,ci_low,ci_high,paper\n";
+  csv << "algo,model,mode,split,episodes,successes,accuracy,ci_low,ci_high,paper,actions\n";
   auto row = [&](const std::string& algo, const std::string& model, const std::string& mode,
-                 const char* split, const Score& s, std::optional<double> paper) {
+                 const char* split, const Score& s, std::optional<double> paper, const std::string& actions) {
     csv << algo << "," << model << "," << mode << "," << split << "," << s.episodes << "," << s.successes << ","
         << fixed(s.accuracy, 4) << "," << fixed(s.low, 4) << "," << fixed(s.high, 4) << ","
-        << (paper ? fixed(*paper, 2) : "") << "\n";
+        << (paper ? fixed(*paper, 2) : "") << "," << actions << "\n";
   };
   for (auto& [algo, model] : rows_of(t))
     for (const std::string& mode : t.modes)
       if (const CellResult* c = find_cell(t, algo, model, mode)) {
         auto p = paper_number(algo, model, mode);
-        row(algo, model, mode, "mt", c->mt, p ? std::optional<double>(p->mt) : std::nullopt);
-        row(algo, model, mode, "zsl", c->zsl, p ? std::optional<double>(p->zsl) : std::nullopt);
+        row(algo, model, mode, "mt", c->mt, p ? std::optional<double>(p->mt) : std::nullopt, t.actions);
+        row(algo, model, mode, "zsl", c->zsl, p ? std::optional<double>(p->zsl) : std::nullopt, t.actions);
+        if (c->greedy_mt.episodes > 0)
+          row(algo, model, mode, "mt", c->greedy_mt, p ? std::optional<double>(p->mt) : std::nullopt, "greedy");
+        if (c->greedy_zsl.episodes > 0)
+          row(algo, model, mode, "zsl", c->greedy_zsl, p ? std::optional<double>(p->zsl) : std::nullopt, "greedy");
       }
   for (const OracleRow& o : t.oracle) {
-    row("oracle", o.variant, o.mode, "mt", o.mt, std::nullopt);
-    row("oracle", o.variant, o.mode, "zsl", o.zsl, std::nullopt);
+    row("oracle", o.variant, o.mode, "mt", o.mt, std::nullopt, "");
+    row("oracle", o.variant, o.mode, "zsl", o.zsl, std::nullopt, "");
   }
   return csv.str();
 }
@@ -218,7 +247,8 @@ json to_json(const TableResult& t) {
   for (const CellResult& c : t.cells) cells.push_back(to_json(c));
   for (const OracleRow& o : t.oracle)
     oracle.push_back({{"mode", o.mode}, {"variant", o.variant}, {"mt", to_json(o.mt)}, {"zsl", to_json(o.zsl)}});
-  return {{"name", t.name}, {"command", t.command}, {"eval_episodes", t.eval_episodes}, {"modes", t.modes},
+  return {{"name", t.name}, {"command", t.command}, {"eval_episodes", t.eval_episodes}, {"actions", t.actions},
+          {"modes", t.modes},
           {"cells", cells}, {"oracle", oracle}, {"wall_seconds", t.wall_seconds}};
 }
 
@@ -271,6 +301,7 @@ void ExperimentConfig::validate() const {
   if (curve_eval_episodes < 0) fail("curve_eval_episodes must not be negative");
   if (seed >= (uint64_t{1} << 32)) fail("seed must be below 2^32");
   if (oracle != "direct" && oracle != "scan") fail("oracle must be direct or scan, not " + quoted(oracle));
+  if (actions != "greedy" && actions != "sample") fail("actions must be greedy or sample, not " + quoted(actions));
   if (batch < 1) fail("batch must be at least 1");
   if (!(lr > 0) || !std::isfinite(lr)) fail("lr must be a positive number");
   if (!(lr_end >= 0) || !std::isfinite(lr_end)) fail("lr_end must be a positive number (or 0: a constant lr)");
@@ -284,7 +315,7 @@ void ExperimentConfig::validate() const {
 json ExperimentConfig::to_json() const {
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
-          {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle}, {"batch", batch},
+          {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle}, {"actions", actions}, {"batch", batch},
           {"lr", lr}, {"lr_end", lr_end}, {"loss", loss}, {"mirror", mirror}, {"relabel", relabel}, {"previous_action", previous_action},
           {"drop_repeats", drop_repeats}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
@@ -316,7 +347,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   ExperimentConfig c;
   static const std::set<std::string> keys = {"name", "description", "algos", "models", "modes", "rounds",
                                              "episodes_per_round", "epochs", "eval_episodes",
-                                             "curve_eval_episodes", "seed", "oracle", "batch", "lr", "lr_end", "loss",
+                                             "curve_eval_episodes", "seed", "oracle", "actions", "batch", "lr", "lr_end", "loss",
                                              "mirror", "relabel", "previous_action", "drop_repeats", "val_fraction", "env",
                                              "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
@@ -333,6 +364,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.curve_eval_episodes = integer_key(j, "curve_eval_episodes", c.curve_eval_episodes);
     c.seed = integer_key(j, "seed", c.seed);
     c.oracle = j.value("oracle", c.oracle);
+    c.actions = j.value("actions", c.actions);
     c.batch = integer_key(j, "batch", c.batch);
     c.lr = j.value("lr", c.lr);
     c.lr_end = j.value("lr_end", c.lr_end);

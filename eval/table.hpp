@@ -40,6 +40,9 @@ struct CellResult {
   std::vector<double> curve;  // MT accuracy after each round (round 1..R)
   double wall_seconds = 0;    // training + evaluation time of the cell (summed over resumes)
   std::string run_dir;
+  // With sampled actions: the same networks on the same maps acting greedily (the
+  // paper's way); episodes == 0 when the table itself is greedy.
+  Score greedy_mt, greedy_zsl;
 };
 nlohmann::json to_json(const CellResult& c);
 CellResult cell_from_json(const nlohmann::json& j);
@@ -54,6 +57,7 @@ struct TableResult {
   std::string name;             // the experiment's name
   std::string command;          // the command that produced it, for the Markdown header
   int eval_episodes = 0;
+  std::string actions = "greedy";  // how the learned policies acted: greedy | sample
   std::vector<std::string> modes;  // column order
   std::vector<CellResult> cells;
   std::vector<OracleRow> oracle;
@@ -84,6 +88,7 @@ struct ExperimentConfig {
   int curve_eval_episodes = 100;  // MT episodes after each round (0: no curve)
   uint64_t seed = 1;              // run seed (train maps) and evaluation seed
   std::string oracle = "direct";  // oracle variant: labels and the upper-bound row
+  std::string actions = "greedy"; // how the evaluated networks act: greedy | sample (and greedy too)
   int batch = 32;
   double lr = 7e-4;
   double lr_end = 0;              // > 0: each round's rate falls linearly to this

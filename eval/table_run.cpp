@@ -52,9 +52,12 @@ std::optional<json> read_json_if(const fs::path& path) {
   return j;
 }
 
-// What the final scores of a cell depend on beyond its run dir.
+// What the final scores of a cell depend on beyond its run dir. `actions` only when it is
+// not greedy, so cells scored before the key existed stay valid.
 json eval_key(const ExperimentConfig& c) {
-  return {{"eval_episodes", c.eval_episodes}, {"seed", c.seed}, {"env", c.env.to_json()}};
+  json key = {{"eval_episodes", c.eval_episodes}, {"seed", c.seed}, {"env", c.env.to_json()}};
+  if (c.actions != "greedy") key["actions"] = c.actions;
+  return key;
 }
 
 train::DaggerOptions dagger_options(const ExperimentConfig& c, const std::string& algo, const std::string& model,
@@ -97,6 +100,7 @@ TableResult run_table(const TableRunOptions& options) {
   t.name = c.name;
   t.command = options.command;
   t.eval_episodes = c.eval_episodes;
+  t.actions = c.actions;
   t.modes = c.modes;
 
   // The oracle's row first: cheap, and an upper bound to read the cells against.
@@ -180,17 +184,24 @@ TableResult run_table(const TableRunOptions& options) {
     e.episodes = static_cast<uint64_t>(c.eval_episodes);
     e.seed = c.seed;
     e.threads = options.threads;
-    e.split = Split::Train;
-    const AccuracyReport mt = evaluate_checkpoint(run.final_checkpoint, e);
-    e.split = Split::Test;
-    const AccuracyReport zsl = evaluate_checkpoint(run.final_checkpoint, e);
-
     CellResult cell;
     cell.algo = algo;
     cell.model = model;
     cell.mode = mode;
-    cell.mt = score_of(mt);
-    cell.zsl = score_of(zsl);
+    // The learning curve above is always greedy; the final scores use the preset's rule,
+    // and with sampling the greedy scores on the same maps as well.
+    e.actions = train::parse_action_choice(c.actions);
+    e.split = Split::Train;
+    cell.mt = score_of(evaluate_checkpoint(run.final_checkpoint, e));
+    e.split = Split::Test;
+    cell.zsl = score_of(evaluate_checkpoint(run.final_checkpoint, e));
+    if (e.actions != train::ActionChoice::greedy) {
+      e.actions = train::ActionChoice::greedy;
+      e.split = Split::Train;
+      cell.greedy_mt = score_of(evaluate_checkpoint(run.final_checkpoint, e));
+      e.split = Split::Test;
+      cell.greedy_zsl = score_of(evaluate_checkpoint(run.final_checkpoint, e));
+    }
     for (const train::RoundRecord& r : run.rounds) {
       if (r.eval.is_object() && r.eval.contains("accuracy")) cell.curve.push_back(r.eval["accuracy"].get<double>());
       cell.wall_seconds += r.seconds;

@@ -8,14 +8,7 @@
 
 namespace raygate {
 
-double mixture_coin(uint64_t episode_seed, int step) {
-  // Two rounds of splitmix64 over seed and step: neighbouring steps get unrelated coins.
-  uint64_t x = episode_seed ^ 0x6A09E667F3BCC909ull;
-  uint64_t h = splitmix64(x);
-  x = h ^ (static_cast<uint64_t>(step) * 0xD1B54A32D192ED03ull);
-  h = splitmix64(x);
-  return static_cast<double>(h >> 11) * 0x1.0p-53;
-}
+double mixture_coin(uint64_t episode_seed, int step) { return step_coin(episode_seed, step, 0x6A09E667F3BCC909ull); }
 
 MixturePolicy::MixturePolicy(Policy& oracle, Policy* learner, double beta)
     : oracle_(&oracle), learner_(learner), beta_(beta) {

@@ -12,6 +12,16 @@ inline uint64_t splitmix64(uint64_t& x) {
   return z ^ (z >> 31);
 }
 
+// A coin uniform in [0, 1) from (episode seed, step): two rounds of splitmix64, so
+// neighbouring steps get unrelated coins. Each user has its own salt, so their coins differ.
+inline double step_coin(uint64_t episode_seed, int step, uint64_t salt) {
+  uint64_t x = episode_seed ^ salt;
+  uint64_t h = splitmix64(x);
+  x = h ^ (static_cast<uint64_t>(step) * 0xD1B54A32D192ED03ull);
+  h = splitmix64(x);
+  return static_cast<double>(h >> 11) * 0x1.0p-53;
+}
+
 class Random {
  public:
   explicit Random(uint64_t seed) {

@@ -91,11 +91,51 @@ TEST(TableTest, MarkdownCoversSeveralModes) {
 TEST(TableTest, CsvHasOneRowPerCellAndSplit) {
   std::vector<std::string> lines = lines_of(to_csv(sample_table()));
   ASSERT_EQ(lines.size(), 7u);
-  EXPECT_EQ(lines[0], "algo,model,mode,split,episodes,successes,accuracy,ci_low,ci_high,paper");
-  EXPECT_EQ(lines[1], "bc,concat,easy,mt,100,80,0.8000,0.7112,0.8666,0.86");
-  EXPECT_EQ(lines[2], "bc,concat,easy,zsl,100,60,0.6000,0.5020,0.6906,0.71");
-  EXPECT_EQ(lines[3], "dagger,ga,easy,mt,100,96,0.9600,0.9016,0.9843,0.94");
-  EXPECT_EQ(lines[5], "oracle,direct,easy,mt,100,100,1.0000,0.9630,1.0000,");
+  EXPECT_EQ(lines[0], "algo,model,mode,split,episodes,successes,accuracy,ci_low,ci_high,paper,actions");
+  EXPECT_EQ(lines[1], "bc,concat,easy,mt,100,80,0.8000,0.7112,0.8666,0.86,greedy");
+  EXPECT_EQ(lines[2], "bc,concat,easy,zsl,100,60,0.6000,0.5020,0.6906,0.71,greedy");
+  EXPECT_EQ(lines[3], "dagger,ga,easy,mt,100,96,0.9600,0.9016,0.9843,0.94,greedy");
+  EXPECT_EQ(lines[5], "oracle,direct,easy,mt,100,100,1.0000,0.9630,1.0000,,");
+}
+
+// A table of sampled policies: the first table and the checks use the sampled scores, a
+// second table the same networks acting greedily; CSV and JSON carry both.
+TableResult sampled_table() {
+  TableResult t = sample_table();
+  t.actions = "sample";
+  t.cells[0].greedy_mt = score(90, 100, 0.8256, 0.9448);
+  t.cells[0].greedy_zsl = score(70, 100, 0.6042, 0.7810);
+  t.cells[1].greedy_mt = score(75, 100, 0.6557, 0.8242);
+  t.cells[1].greedy_zsl = score(55, 100, 0.4524, 0.6438);
+  return t;
+}
+
+TEST(TableTest, SampledTablesShowTheGreedyScoresToo) {
+  const TableResult t = sampled_table();
+  std::vector<std::string> lines = lines_of(to_markdown(t));
+  auto has = [&](const std::string& l) { return std::find(lines.begin(), lines.end(), l) != lines.end(); };
+  EXPECT_TRUE(has("| DAgger GA | 0.96 [0.90, 0.98] | 0.88 [0.80, 0.93] | 0.94 / 0.85 |"));
+  EXPECT_TRUE(has("| model | easy MT | easy ZSL |"));
+  EXPECT_TRUE(has("| BC Concat (greedy) | 0.75 [0.66, 0.82] | 0.55 [0.45, 0.64] |"));
+  EXPECT_TRUE(has("| DAgger GA (greedy) | 0.90 [0.83, 0.94] | 0.70 [0.60, 0.78] |"));
+  EXPECT_NE(to_markdown(t).find("act by sampling"), std::string::npos);
+  EXPECT_NE(to_markdown(t).find("at least the paper's number: 2 of 4 cell splits"), std::string::npos);
+  EXPECT_EQ(to_markdown(sample_table()).find("(greedy) |"), std::string::npos);
+
+  lines = lines_of(to_csv(t));
+  ASSERT_EQ(lines.size(), 11u);
+  EXPECT_EQ(lines[1], "bc,concat,easy,mt,100,80,0.8000,0.7112,0.8666,0.86,sample");
+  EXPECT_EQ(lines[3], "bc,concat,easy,mt,100,75,0.7500,0.6557,0.8242,0.86,greedy");
+  EXPECT_EQ(lines[8], "dagger,ga,easy,zsl,100,70,0.7000,0.6042,0.7810,0.85,greedy");
+
+  nlohmann::json j = to_json(t);
+  EXPECT_EQ(j["actions"], "sample");
+  CellResult c = cell_from_json(j["cells"][0]);
+  EXPECT_EQ(c.mt.successes, 96);
+  EXPECT_EQ(c.greedy_mt.successes, 90);
+  EXPECT_EQ(c.greedy_zsl.successes, 70);
+  EXPECT_FALSE(to_json(sample_table())["cells"][0].contains("greedy_mt"));
+  EXPECT_EQ(cell_from_json(to_json(sample_table())["cells"][0]).greedy_mt.episodes, 0);
 }
 
 TEST(TableTest, JsonRoundTripsCells) {
@@ -181,6 +221,10 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_THROW(ExperimentConfig::from_json({{"previous_action", 1}}), std::invalid_argument);
   EXPECT_EQ(ExperimentConfig::from_json({{"lr_end", 4e-5}}).lr_end, 4e-5);
   EXPECT_THROW(ExperimentConfig::from_json({{"lr_end", -1}}), std::invalid_argument);
+  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).actions, "greedy");
+  EXPECT_EQ(ExperimentConfig::from_json({{"actions", "sample"}}).actions, "sample");
+  EXPECT_THROW(ExperimentConfig::from_json({{"actions", "random"}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"actions", true}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::load("/nonexistent/x.json"), std::runtime_error);
   ExperimentConfig c = ExperimentConfig::from_json({{"env", {{"width", 75}, {"height", 42}}}, {"rounds", 2}});
   EXPECT_EQ(c.env.width, 75);
@@ -247,6 +291,27 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
   EXPECT_EQ(fs::last_write_time(dir / "results" / "cells" / "dagger-ga-easy" / "final.h5"), mtime);
   // The same table, but for the wall-time line.
   EXPECT_EQ(out2.substr(0, out2.find("Wall time")), out.substr(0, out.find("Wall time")));
+
+  // Sampled actions change only the evaluation: every cell is scored again without
+  // training, and its greedy scores are the first run's (same networks, same maps).
+  nlohmann::json sampled = preset;
+  sampled["actions"] = "sample";
+  std::ofstream(dir / "tiny.json") << sampled.dump();
+  auto [code3, out3, err3] = run("third");
+  ASSERT_EQ(code3, 0) << err3;
+  EXPECT_EQ(err3.find("generating"), std::string::npos) << err3;
+  EXPECT_EQ(err3.find("finished earlier"), std::string::npos) << err3;
+  EXPECT_EQ(fs::last_write_time(dir / "results" / "cells" / "dagger-ga-easy" / "final.h5"), mtime);
+  EXPECT_NE(out3.find("| DAgger GA (greedy) | "), std::string::npos) << out3;
+  const nlohmann::json j3 = nlohmann::json::parse(std::ifstream(dir / "results" / "accuracy.json"));
+  EXPECT_EQ(j3["actions"], "sample");
+  ASSERT_EQ(j3["cells"].size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(j3["cells"][i]["greedy_mt"], j["cells"][i]["mt"]) << i;
+    EXPECT_EQ(j3["cells"][i]["greedy_zsl"], j["cells"][i]["zsl"]) << i;
+    EXPECT_EQ(j3["cells"][i]["mt"]["episodes"].get<int>(), 5);
+    EXPECT_EQ(j3["cells"][i]["curve"], j["cells"][i]["curve"]) << i;  // the curve stays greedy
+  }
   fs::remove_all(dir);
 }
 

@@ -587,6 +587,64 @@ TEST_F(TrainerTest, LearnedPolicyPassesEachEpisodesLastAction) {
                                           Action::TurnLeft /* none: all logits 0, the first wins */}));
 }
 
+TEST(LearnedPolicyTest, DrawFollowsTheCumulativeProbabilities) {
+  const float p[3] = {0.2f, 0.5f, 0.3f};
+  EXPECT_EQ(draw(p, 3, 0.0), 0);
+  EXPECT_EQ(draw(p, 3, 0.19), 0);
+  EXPECT_EQ(draw(p, 3, 0.21), 1);
+  EXPECT_EQ(draw(p, 3, 0.69), 1);
+  EXPECT_EQ(draw(p, 3, 0.71), 2);
+  const float short_sum[3] = {0.2f, 0.2f, 0.2f};  // rounding short of 1: the last index
+  EXPECT_EQ(draw(short_sum, 3, 0.9), 2);
+  EXPECT_EQ(parse_action_choice("sample"), ActionChoice::sample);
+  EXPECT_EQ(action_choice_name(parse_action_choice("greedy")), "greedy");
+  EXPECT_THROW(parse_action_choice("random"), std::invalid_argument);
+}
+
+// A network wired to one fixed distribution (softmax of the policy bias, everything else
+// zero): the sampled policy must draw each action about as often as its probability, the
+// same way on every call, while the greedy one always takes the most probable.
+TEST_F(TrainerTest, SampledPolicyDrawsFromTheNetworksProbabilities) {
+  auto wired = [&] {
+    ModelConfig c;
+    c.height = kH, c.width = kW, c.fc = 3;
+    c.vocabulary = static_cast<int>(model_vocabulary().size());
+    auto model = std::make_unique<Model>(c, 1);
+    for (const char* name : {"fc.weight", "fc.bias", "policy.weight"}) {
+      auto& v = model->parameter(name).value;
+      std::fill(v.begin(), v.end(), 0.0f);
+    }
+    auto& b = model->parameter("policy.bias").value;
+    b = {std::log(0.2f), std::log(0.5f), std::log(0.3f)};  // probabilities 0.2, 0.5, 0.3
+    return model;
+  };
+  LearnedPolicy sampled(wired(), 1, 64, ActionChoice::sample), greedy(wired(), 1);
+  EXPECT_EQ(sampled.name(), "learned-ga-sampled");
+  EXPECT_EQ(greedy.name(), "learned-ga");
+  std::vector<uint8_t> frame(static_cast<size_t>(kH) * kW * 3, 100);
+  const int n = 600;
+  std::vector<Episode> episodes(n);
+  std::vector<AgentState> states(n);
+  std::vector<Observation> obs(n);
+  for (int i = 0; i < n; ++i) {
+    episodes[i].seed = 1000 + i / 6;  // 100 episodes at steps 0..5
+    states[i].steps = i % 6;
+    obs[i] = Observation{&episodes[i], &states[i], frame.data()};
+  }
+  std::vector<Action> actions, again, argmax_actions;
+  sampled.act(obs, actions);
+  sampled.act(obs, again);
+  EXPECT_EQ(actions, again);
+  int counts[3] = {0, 0, 0};
+  for (Action a : actions) ++counts[static_cast<int>(a)];
+  // Binomial standard deviations at n = 600: about 10, 12 and 11.
+  EXPECT_NEAR(counts[0], 120, 45);
+  EXPECT_NEAR(counts[1], 300, 50);
+  EXPECT_NEAR(counts[2], 180, 45);
+  greedy.act(obs, argmax_actions);
+  EXPECT_EQ(argmax_actions, std::vector<Action>(n, static_cast<Action>(1)));
+}
+
 // ---- the command line ---------------------------------------------------------------------
 
 struct CommandRun {

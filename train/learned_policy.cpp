@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "generator/catalog.hpp"
+#include "generator/random.hpp"
 #include "train/model_state.hpp"
 #include "train/nn/threads.hpp"
 
@@ -17,15 +18,35 @@ int argmax(const float* values, int n) {
   return best;
 }
 
-LearnedPolicy::LearnedPolicy(std::unique_ptr<Model> model, int threads, int max_batch)
+int draw(const float* probabilities, int n, double coin) {
+  double sum = 0;
+  for (int i = 0; i < n; ++i) {
+    sum += probabilities[i];
+    if (coin < sum) return i;
+  }
+  return n - 1;
+}
+
+ActionChoice parse_action_choice(const std::string& name) {
+  if (name == "greedy") return ActionChoice::greedy;
+  if (name == "sample") return ActionChoice::sample;
+  throw std::invalid_argument("action choice must be greedy or sample, not '" + name + "'");
+}
+
+std::string action_choice_name(ActionChoice c) { return c == ActionChoice::sample ? "sample" : "greedy"; }
+
+LearnedPolicy::LearnedPolicy(std::unique_ptr<Model> model, int threads, int max_batch, ActionChoice choice)
     : model_(std::move(model)),
       threads_(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))),
-      max_batch_(max_batch) {
+      max_batch_(max_batch),
+      choice_(choice) {
   if (!model_) throw std::invalid_argument("learned policy without a model");
   if (max_batch_ < 1) throw std::invalid_argument("learned policy batch must be at least 1");
 }
 
-std::string LearnedPolicy::name() const { return "learned-" + model_kind_name(model_->kind()); }
+std::string LearnedPolicy::name() const {
+  return "learned-" + model_kind_name(model_->kind()) + (choice_ == ActionChoice::sample ? "-sampled" : "");
+}
 
 void LearnedPolicy::act(const std::vector<Observation>& batch, std::vector<Action>& actions) {
   actions.resize(batch.size());
@@ -51,12 +72,21 @@ void LearnedPolicy::act(const std::vector<Observation>& batch, std::vector<Actio
     }
     model_->forward(frames_.data(), tokens_, FrameLayout::hwc, previous_.data());
     const float* p = model_->probabilities();
-    for (size_t i = 0; i < n; ++i) actions[begin + i] = static_cast<Action>(argmax(p + i * classes, classes));
+    for (size_t i = 0; i < n; ++i) {
+      const Observation& o = batch[begin + i];
+      const float* pi = p + i * classes;
+      // The salt keeps these coins apart from the DAgger mixture's (generator/mixture_policy).
+      const int step = o.state ? o.state->steps : 0;
+      const int a = choice_ == ActionChoice::greedy
+                        ? argmax(pi, classes)
+                        : draw(pi, classes, step_coin(o.episode->seed, step, 0xBB67AE8584CAA73Bull));
+      actions[begin + i] = static_cast<Action>(a);
+    }
   }
 }
 
-std::unique_ptr<LearnedPolicy> load_learned_policy(const std::string& checkpoint, int threads) {
-  return std::make_unique<LearnedPolicy>(load_model(checkpoint), threads);
+std::unique_ptr<LearnedPolicy> load_learned_policy(const std::string& checkpoint, int threads, ActionChoice choice) {
+  return std::make_unique<LearnedPolicy>(load_model(checkpoint), threads, 64, choice);
 }
 
 }  // namespace raygate::train

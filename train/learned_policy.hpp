@@ -1,8 +1,10 @@
 #pragma once
-// The learned policy: a trained network acting greedily in rollouts. act() sees many
-// episodes in lockstep and runs batched forwards (frames -> [B,H,W,3] floats / 255, the
-// instruction's token ids from the catalog), then takes the argmax action. Deterministic:
-// the same observations give the same actions (for a fixed thread count).
+// The learned policy: a trained network acting in rollouts. act() sees many episodes in
+// lockstep and runs batched forwards (frames -> [B,H,W,3] floats / 255, the instruction's
+// token ids from the catalog), then takes the argmax action (greedy, the default) or draws
+// one from the network's probabilities (sample). The draw is a coin of (episode seed, step),
+// so it is deterministic too: the same observations give the same actions (for a fixed
+// thread count).
 #include <memory>
 #include <string>
 #include <vector>
@@ -12,15 +14,23 @@
 
 namespace raygate::train {
 
+// How an action is chosen from the network's probabilities. A greedy memoryless policy that
+// errs at one of two views sways between them until T; a sampled one leaves such a loop
+// after a few steps (docs/experiments.md, "Greedy or sampled actions").
+enum class ActionChoice { greedy, sample };
+ActionChoice parse_action_choice(const std::string& name);  // "greedy" | "sample"; throws otherwise
+std::string action_choice_name(ActionChoice c);
+
 class LearnedPolicy : public Policy {
  public:
   // `threads` >= 1 (0: every core); batches larger than `max_batch` are split, to bound
   // activation memory (a 3x168x300 frame needs about 2 MB of activations).
-  explicit LearnedPolicy(std::unique_ptr<Model> model, int threads = 0, int max_batch = 64);
+  explicit LearnedPolicy(std::unique_ptr<Model> model, int threads = 0, int max_batch = 64,
+                         ActionChoice choice = ActionChoice::greedy);
 
   void act(const std::vector<Observation>& batch, std::vector<Action>& actions) override;
   bool needs_frames() const override { return true; }
-  std::string name() const override;
+  std::string name() const override;  // "learned-ga", or "learned-ga-sampled"
 
   // The frame size the network was built for: rollouts must render at this size.
   int height() const { return model_->config().height; }
@@ -31,16 +41,21 @@ class LearnedPolicy : public Policy {
   std::unique_ptr<Model> model_;
   int threads_;
   int max_batch_;
+  ActionChoice choice_;
   std::vector<float> frames_;                 // [B, H, W, 3]
   std::vector<std::vector<int>> tokens_;      // [B][words]
   std::vector<int> previous_;                 // [B] previous_action_index of each state
 };
 
-// The greedy policy of a checkpoint (any model kind, at its own image size). Throws
+// The policy of a checkpoint (any model kind, at its own image size). Throws
 // CheckpointError naming the file when it cannot be read.
-std::unique_ptr<LearnedPolicy> load_learned_policy(const std::string& checkpoint, int threads = 0);
+std::unique_ptr<LearnedPolicy> load_learned_policy(const std::string& checkpoint, int threads = 0,
+                                                   ActionChoice choice = ActionChoice::greedy);
 
 // Index of the largest of n values (the first on ties).
 int argmax(const float* values, int n);
+// The index whose cumulative probability first exceeds `coin` in [0, 1) (the last index if
+// rounding leaves the sum below the coin).
+int draw(const float* probabilities, int n, double coin);
 
 }  // namespace raygate::train
