@@ -4,6 +4,8 @@
 
 #include <unistd.h>
 
+#include <functional>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -159,7 +161,14 @@ std::string to_markdown(const TableResult& t) {
     md << "\n";
   }
   if (!t.oracle.empty()) {
+    // One variant for all modes, or each mode's in column order.
     std::string variant = t.oracle.front().variant;
+    for (const OracleRow& r : t.oracle)
+      if (r.variant != t.oracle.front().variant) variant.clear();
+    if (variant.empty())
+      for (const std::string& mode : t.modes)
+        for (const OracleRow& r : t.oracle)
+          if (r.mode == mode) variant += (variant.empty() ? "" : " / ") + r.variant;
     md << "| Oracle (" << variant << ", upper bound) |";
     for (const std::string& mode : t.modes) {
       const OracleRow* o = nullptr;
@@ -281,6 +290,16 @@ void write_table(const std::string& dir, const TableResult& t) {
 // ---------------------------------------------------------------------------------------
 // Presets.
 
+std::string ExperimentConfig::oracle_for(const std::string& mode) const {
+  auto it = oracle_by_mode.find(mode);
+  return it == oracle_by_mode.end() ? oracle : it->second;
+}
+
+bool ExperimentConfig::mirror_for(const std::string& mode) const {
+  auto it = mirror_by_mode.find(mode);
+  return it == mirror_by_mode.end() ? mirror : it->second;
+}
+
 void ExperimentConfig::validate() const {
   auto fail = [&](const std::string& what) { throw std::invalid_argument("experiment " + quoted(name) + ": " + what); };
   auto check_members = [&](const char* key, const std::vector<std::string>& v, std::set<std::string> allowed) {
@@ -300,7 +319,13 @@ void ExperimentConfig::validate() const {
   if (eval_episodes < 1) fail("eval_episodes must be at least 1");
   if (curve_eval_episodes < 0) fail("curve_eval_episodes must not be negative");
   if (seed >= (uint64_t{1} << 32)) fail("seed must be below 2^32");
-  if (oracle != "direct" && oracle != "scan") fail("oracle must be direct or scan, not " + quoted(oracle));
+  for (const std::string& mode : modes) {
+    const std::string variant = oracle_for(mode);
+    if (variant != "direct" && variant != "scan") fail("oracle must be direct or scan, not " + quoted(variant));
+    if (mirror_for(mode) && variant != "direct")
+      fail("mirror needs the direct oracle (the scan oracle's search turns are one-sided), " + mode + " has " +
+           quoted(variant));
+  }
   if (actions != "greedy" && actions != "sample") fail("actions must be greedy or sample, not " + quoted(actions));
   if (batch < 1) fail("batch must be at least 1");
   if (!(lr > 0) || !std::isfinite(lr)) fail("lr must be a positive number");
@@ -308,15 +333,31 @@ void ExperimentConfig::validate() const {
   if (loss != "huber" && loss != "cross-entropy") fail("loss must be huber or cross-entropy, not " + quoted(loss));
   if (!(val_fraction >= 0 && val_fraction < 1)) fail("val_fraction must be in [0, 1)");
   if (!(relabel >= 0 && relabel <= 1)) fail("relabel must be in [0, 1]");
-  if (mirror && oracle != "direct") fail("mirror needs the direct oracle (the scan oracle's search turns are one-sided)");
   env.validate();
 }
 
+namespace {
+
+// One value when every mode has the same, else an object naming each mode.
+template <typename T>
+json per_mode(const std::vector<std::string>& modes, const std::function<T(const std::string&)>& value_for) {
+  json by_mode = json::object();
+  for (const std::string& mode : modes) by_mode[mode] = value_for(mode);
+  for (const auto& [mode, v] : by_mode.items())
+    if (v != by_mode.begin().value()) return by_mode;
+  return by_mode.empty() ? json() : by_mode.begin().value();
+}
+
+}  // namespace
+
 json ExperimentConfig::to_json() const {
+  const json oracle_json = per_mode<std::string>(modes, [&](const std::string& m) { return oracle_for(m); });
+  const json mirror_json = per_mode<bool>(modes, [&](const std::string& m) { return mirror_for(m); });
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
-          {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle}, {"actions", actions}, {"batch", batch},
-          {"lr", lr}, {"lr_end", lr_end}, {"loss", loss}, {"mirror", mirror}, {"relabel", relabel}, {"previous_action", previous_action},
+          {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json}, {"actions", actions}, {"batch", batch},
+          {"lr", lr}, {"lr_end", lr_end}, {"loss", loss}, {"mirror", mirror_json}, {"relabel", relabel},
+          {"previous_action", previous_action},
           {"drop_repeats", drop_repeats}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
@@ -363,15 +404,44 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.eval_episodes = integer_key(j, "eval_episodes", c.eval_episodes);
     c.curve_eval_episodes = integer_key(j, "curve_eval_episodes", c.curve_eval_episodes);
     c.seed = integer_key(j, "seed", c.seed);
-    c.oracle = j.value("oracle", c.oracle);
+    if (j.contains("oracle")) {
+      const json& v = j.at("oracle");
+      if (v.is_object()) {
+        for (const auto& [mode, variant] : v.items()) {
+          if (std::find(c.modes.begin(), c.modes.end(), mode) == c.modes.end())
+            throw std::invalid_argument("experiment config: oracle names mode " + quoted(mode) + ", not in modes");
+          c.oracle_by_mode[mode] = variant.get<std::string>();
+        }
+        for (const std::string& mode : c.modes)
+          if (!c.oracle_by_mode.count(mode))
+            throw std::invalid_argument("experiment config: oracle names no variant for mode " + quoted(mode));
+      } else {
+        c.oracle = v.get<std::string>();
+      }
+    }
     c.actions = j.value("actions", c.actions);
     c.batch = integer_key(j, "batch", c.batch);
     c.lr = j.value("lr", c.lr);
     c.lr_end = j.value("lr_end", c.lr_end);
     c.loss = j.value("loss", c.loss);
     if (j.contains("mirror")) {
-      if (!j.at("mirror").is_boolean()) throw std::invalid_argument("experiment config: mirror must be true or false");
-      c.mirror = j.at("mirror").get<bool>();
+      const json& v = j.at("mirror");
+      auto flag = [](const json& b) {
+        if (!b.is_boolean()) throw std::invalid_argument("experiment config: mirror must be true or false");
+        return b.get<bool>();
+      };
+      if (v.is_object()) {
+        for (const auto& [mode, b] : v.items()) {
+          if (std::find(c.modes.begin(), c.modes.end(), mode) == c.modes.end())
+            throw std::invalid_argument("experiment config: mirror names mode " + quoted(mode) + ", not in modes");
+          c.mirror_by_mode[mode] = flag(b);
+        }
+        for (const std::string& mode : c.modes)
+          if (!c.mirror_by_mode.count(mode))
+            throw std::invalid_argument("experiment config: mirror names no value for mode " + quoted(mode));
+      } else {
+        c.mirror = flag(v);
+      }
     }
     if (j.contains("previous_action")) {
       if (!j.at("previous_action").is_boolean())

@@ -5,6 +5,7 @@
 // accuracy per mode as an upper bound. Writers give Markdown (our numbers with 95% Wilson
 // intervals, the paper's beside them), CSV, JSON and the learning-curve PNG.
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -87,18 +88,26 @@ struct ExperimentConfig {
   int eval_episodes = 100;        // per cell and split, at the end
   int curve_eval_episodes = 100;  // MT episodes after each round (0: no curve)
   uint64_t seed = 1;              // run seed (train maps) and evaluation seed
-  std::string oracle = "direct";  // oracle variant: labels and the upper-bound row
+  // Oracle variant (labels and the upper-bound row) and mirrored training states (direct
+  // oracle only), for every mode unless a mode's own value is given: in JSON either one
+  // value or an object naming each mode, e.g. "oracle": {"easy": "direct", "hard": "scan"}.
+  std::string oracle = "direct";
+  std::map<std::string, std::string> oracle_by_mode;
   std::string actions = "greedy"; // how the evaluated networks act: greedy | sample (and greedy too)
   int batch = 32;
   double lr = 7e-4;
   double lr_end = 0;              // > 0: each round's rate falls linearly to this
   std::string loss = "huber";
-  bool mirror = false;            // mirrored training states (direct oracle only)
+  bool mirror = false;
+  std::map<std::string, bool> mirror_by_mode;
   double relabel = 0;             // share of training states relabelled with other objects
   bool previous_action = false;   // networks that also read the previous action
   bool drop_repeats = false;      // train on each distinct state of an episode once
   double val_fraction = 0.05;     // episodes held out of each round's training (validation line)
   EnvConfig env;                  // image size etc.; default: the paper's 300x168
+
+  std::string oracle_for(const std::string& mode) const;
+  bool mirror_for(const std::string& mode) const;
 
   void validate() const;  // throws std::invalid_argument naming the bad key
   nlohmann::json to_json() const;

@@ -70,13 +70,13 @@ train::DaggerOptions dagger_options(const ExperimentConfig& c, const std::string
   o.episodes_per_round = c.episodes_per_round;
   o.epochs = c.epochs;
   o.seed = c.seed;
-  o.oracle = c.oracle;
+  o.oracle = c.oracle_for(mode);
   o.env = c.env;
   o.batch = c.batch;
   o.lr = c.lr;
   o.lr_end = c.lr_end;
   o.loss = train::parse_loss_kind(c.loss);
-  o.mirror = c.mirror;
+  o.mirror = c.mirror_for(mode);
   o.relabel = c.relabel;
   o.previous_action = c.previous_action;
   o.drop_repeats = c.drop_repeats;
@@ -107,14 +107,15 @@ TableResult run_table(const TableRunOptions& options) {
   for (const std::string& mode : c.modes) {
     const fs::path file = fs::path(options.out_dir) / ("oracle-" + mode + ".json");
     auto cached = read_json_if(file);
+    const std::string variant = c.oracle_for(mode);
     OracleRow row;
-    if (cached && cached->value("key", json()) == eval_key(c) && cached->value("variant", "") == c.oracle) {
+    if (cached && cached->value("key", json()) == eval_key(c) && cached->value("variant", "") == variant) {
       row.mode = mode;
-      row.variant = c.oracle;
+      row.variant = variant;
       row.mt = score_from_json(cached->at("mt"));
       row.zsl = score_from_json(cached->at("zsl"));
     } else {
-      Oracle oracle(c.env, parse_oracle_variant(c.oracle));
+      Oracle oracle(c.env, parse_oracle_variant(variant));
       EvalOptions e;
       e.config = c.env;
       e.mode = parse_mode(mode);
@@ -125,11 +126,11 @@ TableResult run_table(const TableRunOptions& options) {
       const AccuracyReport mt = evaluate_accuracy(e, oracle);
       e.split = Split::Test;
       const AccuracyReport zsl = evaluate_accuracy(e, oracle);
-      row = {mode, c.oracle, score_of(mt), score_of(zsl)};
-      write_json(file, {{"key", eval_key(c)}, {"mode", mode}, {"variant", c.oracle}, {"mt", to_json(row.mt)},
+      row = {mode, variant, score_of(mt), score_of(zsl)};
+      write_json(file, {{"key", eval_key(c)}, {"mode", mode}, {"variant", variant}, {"mt", to_json(row.mt)},
                         {"zsl", to_json(row.zsl)}});
     }
-    say(options.progress, "oracle (" + c.oracle + ") " + mode + ": MT " + std::to_string(row.mt.accuracy).substr(0, 5) +
+    say(options.progress, "oracle (" + variant + ") " + mode + ": MT " + std::to_string(row.mt.accuracy).substr(0, 5) +
                               ", ZSL " + std::to_string(row.zsl.accuracy).substr(0, 5));
     t.oracle.push_back(row);
   }

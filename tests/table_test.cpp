@@ -86,6 +86,12 @@ TEST(TableTest, MarkdownCoversSeveralModes) {
   EXPECT_NE(md.find("| DAgger Concat | - | - | 0.92 / 0.73 | 0.20 [0.10, 0.30] | 0.10 [0.05, 0.20] | 0.19 / 0.13 |"),
             std::string::npos);
   EXPECT_NE(md.find("DAgger GA vs Concat, hard: MT 0.30 > 0.20, ZSL 0.25 > 0.10"), std::string::npos);
+  // An oracle row of one variant per mode names each, in column order.
+  t.oracle.push_back({"hard", "scan", score(100, 100, 0.9630, 1.0), score(99, 100, 0.9455, 0.9982)});
+  EXPECT_NE(to_markdown(t).find("| Oracle (direct / scan, upper bound) | 1.00 [0.96, 1.00] | 1.00 [0.96, 1.00] | - | "
+                                "1.00 [0.96, 1.00] | 0.99 [0.95, 1.00] | - |"),
+            std::string::npos)
+      << to_markdown(t);
 }
 
 TEST(TableTest, CsvHasOneRowPerCellAndSplit) {
@@ -226,6 +232,35 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_THROW(ExperimentConfig::from_json({{"actions", "random"}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"actions", true}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::load("/nonexistent/x.json"), std::runtime_error);
+
+  // Each mode its own oracle and mirror; one value where all modes agree.
+  const nlohmann::json by_mode = {{"modes", {"easy", "hard"}},
+                                  {"oracle", {{"easy", "direct"}, {"hard", "scan"}}},
+                                  {"mirror", {{"easy", true}, {"hard", false}}}};
+  ExperimentConfig m = ExperimentConfig::from_json(by_mode);
+  EXPECT_EQ(m.oracle_for("easy"), "direct");
+  EXPECT_EQ(m.oracle_for("hard"), "scan");
+  EXPECT_TRUE(m.mirror_for("easy"));
+  EXPECT_FALSE(m.mirror_for("hard"));
+  EXPECT_EQ(m.to_json()["oracle"], by_mode["oracle"]);
+  EXPECT_EQ(m.to_json()["mirror"], by_mode["mirror"]);
+  EXPECT_EQ(ExperimentConfig::from_json(m.to_json()).to_json(), m.to_json());
+  m.modes = {"easy"};
+  EXPECT_EQ(m.to_json()["oracle"], "direct");
+  EXPECT_EQ(m.to_json()["mirror"], true);
+  EXPECT_EQ(ExperimentConfig::from_json({{"oracle", "scan"}}).oracle_for("easy"), "scan");
+  nlohmann::json bad = by_mode;
+  bad["oracle"] = {{"easy", "direct"}};  // hard names no variant
+  EXPECT_THROW(ExperimentConfig::from_json(bad), std::invalid_argument);
+  bad["oracle"] = {{"easy", "direct"}, {"hard", "scan"}, {"medium", "scan"}};  // medium is not in modes
+  EXPECT_THROW(ExperimentConfig::from_json(bad), std::invalid_argument);
+  bad["oracle"] = {{"easy", "direct"}, {"hard", "guess"}};
+  EXPECT_THROW(ExperimentConfig::from_json(bad), std::invalid_argument);
+  bad = by_mode;
+  bad["mirror"] = true;  // the hard cells would mirror scan labels
+  EXPECT_THROW(ExperimentConfig::from_json(bad), std::invalid_argument);
+  bad["mirror"] = {{"easy", true}, {"hard", "no"}};
+  EXPECT_THROW(ExperimentConfig::from_json(bad), std::invalid_argument);
   ExperimentConfig c = ExperimentConfig::from_json({{"env", {{"width", 75}, {"height", 42}}}, {"rounds", 2}});
   EXPECT_EQ(c.env.width, 75);
   EXPECT_EQ(c.rounds, 2);
