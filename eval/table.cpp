@@ -340,24 +340,24 @@ namespace {
 
 // One value when every mode has the same, else an object naming each mode.
 template <typename T>
-json per_mode(const std::vector<std::string>& modes, const std::function<T(const std::string&)>& value_for) {
+json per_mode_json(const std::vector<std::string>& modes, const std::function<T(const std::string&)>& value_for) {
   json by_mode = json::object();
   for (const std::string& mode : modes) by_mode[mode] = value_for(mode);
-  for (const auto& [mode, v] : by_mode.items())
-    if (v != by_mode.begin().value()) return by_mode;
-  return by_mode.empty() ? json() : by_mode.begin().value();
+  for (const json& v : by_mode)
+    if (v != *by_mode.begin()) return by_mode;
+  return by_mode.empty() ? json() : *by_mode.begin();
 }
 
 }  // namespace
 
 json ExperimentConfig::to_json() const {
-  const json oracle_json = per_mode<std::string>(modes, [&](const std::string& m) { return oracle_for(m); });
-  const json mirror_json = per_mode<bool>(modes, [&](const std::string& m) { return mirror_for(m); });
+  const json oracle_json = per_mode_json<std::string>(modes, [&](const std::string& m) { return oracle_for(m); });
+  const json mirror_json = per_mode_json<bool>(modes, [&](const std::string& m) { return mirror_for(m); });
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
-          {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json}, {"actions", actions}, {"batch", batch},
-          {"lr", lr}, {"lr_end", lr_end}, {"loss", loss}, {"mirror", mirror_json}, {"relabel", relabel},
-          {"previous_action", previous_action},
+          {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json},
+          {"actions", actions}, {"batch", batch}, {"lr", lr}, {"lr_end", lr_end}, {"loss", loss},
+          {"mirror", mirror_json}, {"relabel", relabel}, {"previous_action", previous_action},
           {"drop_repeats", drop_repeats}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
@@ -381,16 +381,36 @@ T integer_key(const json& j, const char* key, T fallback) {
   return v.is_number_unsigned() ? T(v.get<uint64_t>()) : T(v.get<int64_t>());
 }
 
+// A key that takes one value for every mode, or an object naming each mode of `modes`.
+template <typename T>
+void read_per_mode(const json& j, const char* key, const std::vector<std::string>& modes, T& every,
+                   std::map<std::string, T>& by_mode, const std::function<T(const json&)>& read) {
+  if (!j.contains(key)) return;
+  const json& v = j.at(key);
+  if (!v.is_object()) {
+    every = read(v);
+    return;
+  }
+  for (const auto& [mode, value] : v.items()) {
+    if (std::find(modes.begin(), modes.end(), mode) == modes.end())
+      throw std::invalid_argument(std::string("experiment config: ") + key + " names mode " + quoted(mode) +
+                                  ", not in modes");
+    by_mode[mode] = read(value);
+  }
+  for (const std::string& mode : modes)
+    if (!by_mode.count(mode))
+      throw std::invalid_argument(std::string("experiment config: ") + key + " gives nothing for mode " + quoted(mode));
+}
+
 }  // namespace
 
 ExperimentConfig ExperimentConfig::from_json(const json& j) {
   if (!j.is_object()) throw std::invalid_argument("experiment config must be a JSON object");
   ExperimentConfig c;
-  static const std::set<std::string> keys = {"name", "description", "algos", "models", "modes", "rounds",
-                                             "episodes_per_round", "epochs", "eval_episodes",
-                                             "curve_eval_episodes", "seed", "oracle", "actions", "batch", "lr", "lr_end", "loss",
-                                             "mirror", "relabel", "previous_action", "drop_repeats", "val_fraction", "env",
-                                             "expected_minutes"};
+  static const std::set<std::string> keys = {
+      "name", "description", "algos", "models", "modes", "rounds", "episodes_per_round", "epochs",
+      "eval_episodes", "curve_eval_episodes", "seed", "oracle", "actions", "batch", "lr", "lr_end", "loss",
+      "mirror", "relabel", "previous_action", "drop_repeats", "val_fraction", "env", "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key " + quoted(it.key()));
   try {
@@ -404,45 +424,17 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.eval_episodes = integer_key(j, "eval_episodes", c.eval_episodes);
     c.curve_eval_episodes = integer_key(j, "curve_eval_episodes", c.curve_eval_episodes);
     c.seed = integer_key(j, "seed", c.seed);
-    if (j.contains("oracle")) {
-      const json& v = j.at("oracle");
-      if (v.is_object()) {
-        for (const auto& [mode, variant] : v.items()) {
-          if (std::find(c.modes.begin(), c.modes.end(), mode) == c.modes.end())
-            throw std::invalid_argument("experiment config: oracle names mode " + quoted(mode) + ", not in modes");
-          c.oracle_by_mode[mode] = variant.get<std::string>();
-        }
-        for (const std::string& mode : c.modes)
-          if (!c.oracle_by_mode.count(mode))
-            throw std::invalid_argument("experiment config: oracle names no variant for mode " + quoted(mode));
-      } else {
-        c.oracle = v.get<std::string>();
-      }
-    }
+    read_per_mode<std::string>(j, "oracle", c.modes, c.oracle, c.oracle_by_mode,
+                               [](const json& v) { return v.get<std::string>(); });
     c.actions = j.value("actions", c.actions);
     c.batch = integer_key(j, "batch", c.batch);
     c.lr = j.value("lr", c.lr);
     c.lr_end = j.value("lr_end", c.lr_end);
     c.loss = j.value("loss", c.loss);
-    if (j.contains("mirror")) {
-      const json& v = j.at("mirror");
-      auto flag = [](const json& b) {
-        if (!b.is_boolean()) throw std::invalid_argument("experiment config: mirror must be true or false");
-        return b.get<bool>();
-      };
-      if (v.is_object()) {
-        for (const auto& [mode, b] : v.items()) {
-          if (std::find(c.modes.begin(), c.modes.end(), mode) == c.modes.end())
-            throw std::invalid_argument("experiment config: mirror names mode " + quoted(mode) + ", not in modes");
-          c.mirror_by_mode[mode] = flag(b);
-        }
-        for (const std::string& mode : c.modes)
-          if (!c.mirror_by_mode.count(mode))
-            throw std::invalid_argument("experiment config: mirror names no value for mode " + quoted(mode));
-      } else {
-        c.mirror = flag(v);
-      }
-    }
+    read_per_mode<bool>(j, "mirror", c.modes, c.mirror, c.mirror_by_mode, [](const json& v) {
+      if (!v.is_boolean()) throw std::invalid_argument("experiment config: mirror must be true or false");
+      return v.get<bool>();
+    });
     if (j.contains("previous_action")) {
       if (!j.at("previous_action").is_boolean())
         throw std::invalid_argument("experiment config: previous_action must be true or false");
