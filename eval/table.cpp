@@ -115,6 +115,13 @@ const CellResult* find_cell(const TableResult& t, const std::string& algo, const
   return nullptr;
 }
 
+const OracleRow* find_oracle(const TableResult& t, const std::string& mode) {
+  const OracleRow* found = nullptr;
+  for (const OracleRow& r : t.oracle)
+    if (r.mode == mode) found = &r;  // the last, as before
+  return found;
+}
+
 // Rows in the paper's order, limited to the algorithms and models present.
 std::vector<std::pair<std::string, std::string>> rows_of(const TableResult& t) {
   std::vector<std::pair<std::string, std::string>> rows;
@@ -167,13 +174,10 @@ std::string to_markdown(const TableResult& t) {
       if (r.variant != t.oracle.front().variant) variant.clear();
     if (variant.empty())
       for (const std::string& mode : t.modes)
-        for (const OracleRow& r : t.oracle)
-          if (r.mode == mode) variant += (variant.empty() ? "" : " / ") + r.variant;
+        if (const OracleRow* o = find_oracle(t, mode)) variant += (variant.empty() ? "" : " / ") + o->variant;
     md << "| Oracle (" << variant << ", upper bound) |";
     for (const std::string& mode : t.modes) {
-      const OracleRow* o = nullptr;
-      for (const OracleRow& r : t.oracle)
-        if (r.mode == mode) o = &r;
+      const OracleRow* o = find_oracle(t, mode);
       md << " " << (o ? with_interval(o->mt) : "-") << " | " << (o ? with_interval(o->zsl) : "-") << " | - |";
     }
     md << "\n";
