@@ -15,7 +15,7 @@ namespace {
 
 struct DaggerFlags {
   train::DaggerOptions options;
-  std::string algo = "dagger", model = "ga", mode = "easy", loss = "huber";
+  std::string algo = "dagger", model = "ga", mode = "easy", loss = "huber", learner_actions = "greedy";
   long long seed = 1;
   int eval_episodes = 100;
   bool quiet = false, json = false;
@@ -70,6 +70,10 @@ void add_dagger(CLI::App& root) {
   cmd->add_flag("--previous-action", o.previous_action,
                 "Also feed the network the action that led to each state (not the paper's network; "
                 "docs/model.md)");
+  cmd->add_option("--learner-actions", f->learner_actions,
+                  "How the learner acts in its share of the steps: greedy (argmax) | sample (drawn from its "
+                  "probabilities, as `raygate eval --actions sample` evaluates it)")
+      ->capture_default_str()->check(CLI::IsMember({"greedy", "sample"}));
   cmd->add_option("--val-fraction", o.val_fraction, "Share of episodes held out for the validation line")
       ->capture_default_str()->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--out", o.out_dir, "Run folder RUN_DIR")->required();
@@ -82,6 +86,7 @@ void add_dagger(CLI::App& root) {
     o.model = train::parse_model_kind(f->model);
     o.mode = parse_mode(f->mode);
     o.loss = train::parse_loss_kind(f->loss == "ce" ? "cross-entropy" : f->loss);
+    o.learner_actions = train::parse_action_choice(f->learner_actions);
     o.seed = run_seed(f->seed);
     o.env = env_config(f->env);
     o.progress = !f->quiet;

@@ -331,6 +331,8 @@ void ExperimentConfig::validate() const {
            quoted(variant));
   }
   if (actions != "greedy" && actions != "sample") fail("actions must be greedy or sample, not " + quoted(actions));
+  if (learner_actions != "greedy" && learner_actions != "sample")
+    fail("learner_actions must be greedy or sample, not " + quoted(learner_actions));
   if (batch < 1) fail("batch must be at least 1");
   if (!(lr > 0) || !std::isfinite(lr)) fail("lr must be a positive number");
   if (!(lr_end >= 0) || !std::isfinite(lr_end)) fail("lr_end must be a positive number (or 0: a constant lr)");
@@ -360,7 +362,7 @@ json ExperimentConfig::to_json() const {
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json},
-          {"actions", actions}, {"batch", batch}, {"lr", lr}, {"lr_end", lr_end}, {"loss", loss},
+          {"actions", actions}, {"learner_actions", learner_actions}, {"batch", batch}, {"lr", lr}, {"lr_end", lr_end}, {"loss", loss},
           {"mirror", mirror_json}, {"relabel", relabel}, {"previous_action", previous_action},
           {"drop_repeats", drop_repeats}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
@@ -413,7 +415,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   ExperimentConfig c;
   static const std::set<std::string> keys = {
       "name", "description", "algos", "models", "modes", "rounds", "episodes_per_round", "epochs",
-      "eval_episodes", "curve_eval_episodes", "seed", "oracle", "actions", "batch", "lr", "lr_end", "loss",
+      "eval_episodes", "curve_eval_episodes", "seed", "oracle", "actions", "learner_actions", "batch", "lr", "lr_end", "loss",
       "mirror", "relabel", "previous_action", "drop_repeats", "val_fraction", "env", "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key " + quoted(it.key()));
@@ -431,6 +433,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     read_per_mode<std::string>(j, "oracle", c.modes, c.oracle, c.oracle_by_mode,
                                [](const json& v) { return v.get<std::string>(); });
     c.actions = j.value("actions", c.actions);
+    c.learner_actions = j.value("learner_actions", c.learner_actions);
     c.batch = integer_key(j, "batch", c.batch);
     c.lr = j.value("lr", c.lr);
     c.lr_end = j.value("lr_end", c.lr_end);

@@ -94,6 +94,7 @@ struct ExperimentConfig {
   std::string oracle = "direct";
   std::map<std::string, std::string> oracle_by_mode;
   std::string actions = "greedy"; // how the evaluated networks act: greedy | sample (and greedy too)
+  std::string learner_actions = "greedy";  // how DAgger's learner acts while collecting
   int batch = 32;
   double lr = 7e-4;
   double lr_end = 0;              // > 0: each round's rate falls linearly to this

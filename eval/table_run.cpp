@@ -80,6 +80,7 @@ train::DaggerOptions dagger_options(const ExperimentConfig& c, const std::string
   o.relabel = c.relabel;
   o.previous_action = c.previous_action;
   o.drop_repeats = c.drop_repeats;
+  o.learner_actions = train::parse_action_choice(c.learner_actions);
   o.val_fraction = c.val_fraction;
   o.threads = threads;
   o.out_dir = run_dir;

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -242,6 +243,56 @@ TEST_F(DaggerTest, PreviousActionAndLrEndReachEveryRound) {
       << "absent when unused, so earlier run folders still resume";
   o.previous_action = false;
   EXPECT_THROW(run_dagger(o), std::exception);
+}
+
+// A learner that samples while collecting: its rounds record the sampled policy, act
+// otherwise than the greedy learner on the same maps (the oracle's steps and round 1 are
+// the same), and a folder of one refuses to resume as the other.
+TEST_F(DaggerTest, SampledLearnerCollectsItsOwnStates) {
+  DaggerOptions greedy = tiny(ImitationAlgo::dagger, path("greedy-learner"));
+  greedy.rounds = 2;
+  DaggerOptions sampled = greedy;
+  sampled.out_dir = path("sampled-learner");
+  sampled.learner_actions = ActionChoice::sample;
+  const DaggerResult g = run_dagger(greedy), s = run_dagger(sampled);
+  ASSERT_EQ(g.rounds.size(), 2u);
+  ASSERT_EQ(s.rounds.size(), 2u);
+  EXPECT_EQ(fs::path(g.rounds[0].shard).filename(), fs::path(s.rounds[0].shard).filename())
+      << "round 1 is all oracle: the same shard";
+  dataset::ShardReader gs(g.rounds[1].shard), ss(s.rounds[1].shard);
+  EXPECT_EQ(json::parse(gs.meta().config_json).at("generation").at("learner"), "learned-ga");
+  EXPECT_EQ(json::parse(ss.meta().config_json).at("generation").at("learner"), "learned-ga-sampled");
+  EXPECT_NE(fs::path(g.rounds[1].shard).filename(), fs::path(s.rounds[1].shard).filename());
+  // Both start every episode on the same map with the same coin for who acts; the first
+  // learner step where the two learners' actions differ shows the sampling.
+  ASSERT_EQ(gs.episodes().size(), ss.episodes().size());
+  size_t differing = 0, compared = 0;
+  for (size_t e = 0; e < gs.episodes().size(); ++e) {
+    const auto& ge = gs.episodes()[e];
+    const auto& se = ss.episodes()[e];
+    EXPECT_EQ(ge.seed, se.seed);
+    for (int32_t t = 0; t < std::min(ge.length, se.length); ++t) {
+      const dataset::StepRecord& a = gs.steps()[ge.first_step + t];
+      const dataset::StepRecord& b = ss.steps()[se.first_step + t];
+      EXPECT_EQ(a.actor, b.actor);
+      if (a.action != b.action) {
+        EXPECT_EQ(a.actor, static_cast<uint8_t>(dataset::Actor::Learner)) << "only the learner acts otherwise";
+        ++differing;
+        break;  // the trajectories part here
+      }
+      ++compared;
+    }
+  }
+  EXPECT_GT(differing, 0u);
+  EXPECT_GT(compared, 0u);
+  EXPECT_EQ(read_json(fs::path(sampled.out_dir) / "state.json")["options"]["learner_actions"], "sample");
+  EXPECT_FALSE(greedy.to_json().contains("learner_actions"))
+      << "absent when greedy, so earlier run folders still resume";
+  DaggerOptions bc = sampled;
+  bc.algo = ImitationAlgo::bc;
+  EXPECT_FALSE(bc.to_json().contains("learner_actions")) << "BC never lets its learner act";
+  sampled.learner_actions = ActionChoice::greedy;
+  EXPECT_THROW(run_dagger(sampled), std::exception);
 }
 
 // ---- kill -9 and resume, through the command line ----------------------------------------

@@ -32,9 +32,9 @@ TableResult sample_table() {
   t.modes = {"easy"};
   // Inserted out of the paper's order: the writers must sort rows.
   t.cells.push_back({"dagger", "ga", "easy", score(96, 100, 0.9016, 0.9843), score(88, 100, 0.8018, 0.9282),
-                     {0.5, 0.8, 0.9, 0.96}, 120, "cells/dagger-ga-easy"});
+                     {0.5, 0.8, 0.9, 0.96}, 120, "cells/dagger-ga-easy", {}, {}});
   t.cells.push_back({"bc", "concat", "easy", score(80, 100, 0.7112, 0.8666), score(60, 100, 0.5020, 0.6906),
-                     {0.4, 0.6, 0.7, 0.8}, 100, "cells/bc-concat-easy"});
+                     {0.4, 0.6, 0.7, 0.8}, 100, "cells/bc-concat-easy", {}, {}});
   t.oracle.push_back({"easy", "direct", score(100, 100, 0.9630, 1.0), score(100, 100, 0.9630, 1.0)});
   return t;
 }
@@ -76,8 +76,8 @@ TEST(TableTest, MarkdownHasThePaperLayout) {
 TEST(TableTest, MarkdownCoversSeveralModes) {
   TableResult t = sample_table();
   t.modes = {"easy", "hard"};
-  t.cells.push_back({"dagger", "ga", "hard", score(30, 100, 0.2, 0.4), score(25, 100, 0.2, 0.3), {}, 0, ""});
-  t.cells.push_back({"dagger", "concat", "hard", score(20, 100, 0.1, 0.3), score(10, 100, 0.05, 0.2), {}, 0, ""});
+  t.cells.push_back({"dagger", "ga", "hard", score(30, 100, 0.2, 0.4), score(25, 100, 0.2, 0.3), {}, 0, "", {}, {}});
+  t.cells.push_back({"dagger", "concat", "hard", score(20, 100, 0.1, 0.3), score(10, 100, 0.05, 0.2), {}, 0, "", {}, {}});
   std::string md = to_markdown(t);
   EXPECT_NE(md.find("| model | easy MT | easy ZSL | paper easy | hard MT | hard ZSL | paper hard |"), std::string::npos);
   // A missing cell prints "-"; the paper's number is still there.
@@ -231,6 +231,10 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_EQ(ExperimentConfig::from_json({{"actions", "sample"}}).actions, "sample");
   EXPECT_THROW(ExperimentConfig::from_json({{"actions", "random"}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"actions", true}}), std::invalid_argument);
+  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).learner_actions, "greedy");
+  EXPECT_EQ(ExperimentConfig::from_json({{"learner_actions", "sample"}}).learner_actions, "sample");
+  EXPECT_THROW(ExperimentConfig::from_json({{"learner_actions", "argmax"}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"learner_actions", 1}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::load("/nonexistent/x.json"), std::runtime_error);
 
   // Each mode its own oracle and mirror; one value where all modes agree.

@@ -119,6 +119,9 @@ json DaggerOptions::to_json() const {
   if (previous_action) j["previous_action"] = true;
   if (lr_end > 0) j["lr_end"] = lr_end;
   if (drop_repeats) j["drop_repeats"] = true;
+  // BC never runs its learner, so its runs are the same either way.
+  if (algo == ImitationAlgo::dagger && learner_actions != ActionChoice::greedy)
+    j["learner_actions"] = action_choice_name(learner_actions);
   return j;
 }
 
@@ -219,7 +222,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
     g.threads = o.threads;
     g.progress = o.progress;
     std::unique_ptr<LearnedPolicy> learner;
-    if (rec.beta < 1) learner = load_learned_policy(previous, o.threads);
+    if (rec.beta < 1) learner = load_learned_policy(previous, o.threads, o.learner_actions);
     const std::string config_json = generation_config_json(g, oracle, learner.get(), rec.beta, r);
     rec.shard = (data_dir / shard_file_name(g, config_json, r)).string();
     if (fs::exists(rec.shard)) {

@@ -24,6 +24,7 @@
 
 #include "generator/config.hpp"
 #include "generator/episode.hpp"
+#include "train/learned_policy.hpp"
 #include "train/loss.hpp"
 #include "train/model.hpp"
 
@@ -57,6 +58,9 @@ struct DaggerOptions {
   double relabel = 0;              // share of training states relabelled (TrainOptions::relabel)
   bool previous_action = false;    // the network also reads the previous action (TrainOptions)
   bool drop_repeats = false;       // train on each distinct state of an episode once (TrainOptions)
+  // How the learner acts in its share of the steps. sample: as the table evaluates it, so that
+  // DAgger records the states the evaluated policy visits.
+  ActionChoice learner_actions = ActionChoice::greedy;
   double val_fraction = 0.05;      // episodes held out of training for the validation line
   int threads = 0;                 // 0: every core (results are reproducible per thread count)
   std::string out_dir;             // RUN_DIR
