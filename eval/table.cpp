@@ -362,7 +362,8 @@ json ExperimentConfig::to_json() const {
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json},
-          {"actions", actions}, {"learner_actions", learner_actions}, {"batch", batch}, {"lr", lr}, {"lr_end", lr_end}, {"loss", loss},
+          {"actions", actions}, {"learner_actions", learner_actions}, {"batch", batch}, {"lr", lr},
+          {"lr_end", lr_end}, {"loss", loss},
           {"mirror", mirror_json}, {"relabel", relabel}, {"previous_action", previous_action},
           {"drop_repeats", drop_repeats}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
@@ -415,8 +416,9 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   ExperimentConfig c;
   static const std::set<std::string> keys = {
       "name", "description", "algos", "models", "modes", "rounds", "episodes_per_round", "epochs",
-      "eval_episodes", "curve_eval_episodes", "seed", "oracle", "actions", "learner_actions", "batch", "lr", "lr_end", "loss",
-      "mirror", "relabel", "previous_action", "drop_repeats", "val_fraction", "env", "expected_minutes"};
+      "eval_episodes", "curve_eval_episodes", "seed", "oracle", "actions", "learner_actions", "batch", "lr",
+      "lr_end", "loss", "mirror", "relabel", "previous_action", "drop_repeats", "val_fraction", "env",
+      "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key " + quoted(it.key()));
   try {
