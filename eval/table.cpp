@@ -314,6 +314,10 @@ void ExperimentConfig::validate() const {
       if (!seen.insert(s).second) fail(std::string(key) + " lists " + quoted(s) + " twice");
     }
   };
+  // "KEY must be A or B, not 'x'" for the keys that take one of two words.
+  auto check_either = [&](const char* key, const std::string& v, const char* a, const char* b) {
+    if (v != a && v != b) fail(std::string(key) + " must be " + a + " or " + b + ", not " + quoted(v));
+  };
   check_members("algos", algos, {"bc", "dagger"});
   check_members("models", models, {"concat", "ga"});
   check_members("modes", modes, {"easy", "medium", "hard"});
@@ -325,18 +329,17 @@ void ExperimentConfig::validate() const {
   if (seed >= (uint64_t{1} << 32)) fail("seed must be below 2^32");
   for (const std::string& mode : modes) {
     const std::string variant = oracle_for(mode);
-    if (variant != "direct" && variant != "scan") fail("oracle must be direct or scan, not " + quoted(variant));
+    check_either("oracle", variant, "direct", "scan");
     if (mirror_for(mode) && variant != "direct")
       fail("mirror needs the direct oracle (the scan oracle's search turns are one-sided), " + mode + " has " +
            quoted(variant));
   }
-  if (actions != "greedy" && actions != "sample") fail("actions must be greedy or sample, not " + quoted(actions));
-  if (learner_actions != "greedy" && learner_actions != "sample")
-    fail("learner_actions must be greedy or sample, not " + quoted(learner_actions));
+  check_either("actions", actions, "greedy", "sample");
+  check_either("learner_actions", learner_actions, "greedy", "sample");
   if (batch < 1) fail("batch must be at least 1");
   if (!(lr > 0) || !std::isfinite(lr)) fail("lr must be a positive number");
   if (!(lr_end >= 0) || !std::isfinite(lr_end)) fail("lr_end must be a positive number (or 0: a constant lr)");
-  if (loss != "huber" && loss != "cross-entropy") fail("loss must be huber or cross-entropy, not " + quoted(loss));
+  check_either("loss", loss, "huber", "cross-entropy");
   if (!(val_fraction >= 0 && val_fraction < 1)) fail("val_fraction must be in [0, 1)");
   if (!(relabel >= 0 && relabel <= 1)) fail("relabel must be in [0, 1]");
   env.validate();
