@@ -294,14 +294,23 @@ void write_table(const std::string& dir, const TableResult& t) {
 // ---------------------------------------------------------------------------------------
 // Presets.
 
+namespace {
+// A mode's own value of a per-mode key, else the one for every mode.
+template <typename T>
+T value_for_mode(const std::map<std::string, T>& by_mode, const T& every, const std::string& mode) {
+  auto it = by_mode.find(mode);
+  return it == by_mode.end() ? every : it->second;
+}
+}  // namespace
+
 std::string ExperimentConfig::oracle_for(const std::string& mode) const {
-  auto it = oracle_by_mode.find(mode);
-  return it == oracle_by_mode.end() ? oracle : it->second;
+  return value_for_mode(oracle_by_mode, oracle, mode);
 }
 
-bool ExperimentConfig::mirror_for(const std::string& mode) const {
-  auto it = mirror_by_mode.find(mode);
-  return it == mirror_by_mode.end() ? mirror : it->second;
+bool ExperimentConfig::mirror_for(const std::string& mode) const { return value_for_mode(mirror_by_mode, mirror, mode); }
+
+bool ExperimentConfig::drop_repeats_for(const std::string& mode) const {
+  return value_for_mode(drop_repeats_by_mode, drop_repeats, mode);
 }
 
 void ExperimentConfig::validate() const {
@@ -362,13 +371,14 @@ json per_mode_json(const std::vector<std::string>& modes, const std::function<T(
 json ExperimentConfig::to_json() const {
   const json oracle_json = per_mode_json<std::string>(modes, [&](const std::string& m) { return oracle_for(m); });
   const json mirror_json = per_mode_json<bool>(modes, [&](const std::string& m) { return mirror_for(m); });
+  const json repeats_json = per_mode_json<bool>(modes, [&](const std::string& m) { return drop_repeats_for(m); });
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json},
           {"actions", actions}, {"learner_actions", learner_actions}, {"batch", batch}, {"lr", lr},
           {"lr_end", lr_end}, {"loss", loss},
           {"mirror", mirror_json}, {"relabel", relabel}, {"previous_action", previous_action},
-          {"drop_repeats", drop_repeats}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
+          {"drop_repeats", repeats_json}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
 namespace {
@@ -412,6 +422,14 @@ void read_per_mode(const json& j, const char* key, const std::vector<std::string
       throw std::invalid_argument(std::string("experiment config: ") + key + " gives nothing for mode " + quoted(mode));
 }
 
+// Reads a true/false value of `key`, refusing 1 or "yes" with a line that names the key.
+std::function<bool(const json&)> boolean(const char* key) {
+  return [key](const json& v) {
+    if (!v.is_boolean()) throw std::invalid_argument(std::string("experiment config: ") + key + " must be true or false");
+    return v.get<bool>();
+  };
+}
+
 }  // namespace
 
 ExperimentConfig ExperimentConfig::from_json(const json& j) {
@@ -443,20 +461,9 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.lr = j.value("lr", c.lr);
     c.lr_end = j.value("lr_end", c.lr_end);
     c.loss = j.value("loss", c.loss);
-    read_per_mode<bool>(j, "mirror", c.modes, c.mirror, c.mirror_by_mode, [](const json& v) {
-      if (!v.is_boolean()) throw std::invalid_argument("experiment config: mirror must be true or false");
-      return v.get<bool>();
-    });
-    if (j.contains("previous_action")) {
-      if (!j.at("previous_action").is_boolean())
-        throw std::invalid_argument("experiment config: previous_action must be true or false");
-      c.previous_action = j.at("previous_action").get<bool>();
-    }
-    if (j.contains("drop_repeats")) {
-      if (!j.at("drop_repeats").is_boolean())
-        throw std::invalid_argument("experiment config: drop_repeats must be true or false");
-      c.drop_repeats = j.at("drop_repeats").get<bool>();
-    }
+    read_per_mode<bool>(j, "mirror", c.modes, c.mirror, c.mirror_by_mode, boolean("mirror"));
+    if (j.contains("previous_action")) c.previous_action = boolean("previous_action")(j.at("previous_action"));
+    read_per_mode<bool>(j, "drop_repeats", c.modes, c.drop_repeats, c.drop_repeats_by_mode, boolean("drop_repeats"));
     c.val_fraction = j.value("val_fraction", c.val_fraction);
     c.relabel = j.value("relabel", c.relabel);
   } catch (const json::exception& e) {

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "generator/config.hpp"
+#include "train/dagger.hpp"
 
 namespace raygate::eval {
 
@@ -103,12 +104,14 @@ struct ExperimentConfig {
   std::map<std::string, bool> mirror_by_mode;
   double relabel = 0;             // share of training states relabelled with other objects
   bool previous_action = false;   // networks that also read the previous action
-  bool drop_repeats = false;      // train on each distinct state of an episode once
+  bool drop_repeats = false;      // train on each distinct state of an episode once (per mode too)
+  std::map<std::string, bool> drop_repeats_by_mode;
   double val_fraction = 0.05;     // episodes held out of each round's training (validation line)
   EnvConfig env;                  // image size etc.; default: the paper's 300x168
 
   std::string oracle_for(const std::string& mode) const;
   bool mirror_for(const std::string& mode) const;
+  bool drop_repeats_for(const std::string& mode) const;
 
   void validate() const;  // throws std::invalid_argument naming the bad key
   nlohmann::json to_json() const;
@@ -132,5 +135,10 @@ struct TableRunOptions {
 };
 
 TableResult run_table(const TableRunOptions& options);
+
+// The BC/DAgger run of one cell: the preset's settings, with the mode's own value of each
+// per-mode key (oracle, mirror, drop_repeats).
+train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& algo, const std::string& model,
+                                  const std::string& mode, const std::string& run_dir, int threads, bool progress);
 
 }  // namespace raygate::eval

@@ -60,8 +60,10 @@ json eval_key(const ExperimentConfig& c) {
   return key;
 }
 
-train::DaggerOptions dagger_options(const ExperimentConfig& c, const std::string& algo, const std::string& model,
-                                    const std::string& mode, const std::string& run_dir, int threads, bool progress) {
+}  // namespace
+
+train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& algo, const std::string& model,
+                                  const std::string& mode, const std::string& run_dir, int threads, bool progress) {
   train::DaggerOptions o;
   o.algo = train::parse_imitation_algo(algo);
   o.model = train::parse_model_kind(model);
@@ -79,7 +81,7 @@ train::DaggerOptions dagger_options(const ExperimentConfig& c, const std::string
   o.mirror = c.mirror_for(mode);
   o.relabel = c.relabel;
   o.previous_action = c.previous_action;
-  o.drop_repeats = c.drop_repeats;
+  o.drop_repeats = c.drop_repeats_for(mode);
   o.learner_actions = train::parse_action_choice(c.learner_actions);
   o.val_fraction = c.val_fraction;
   o.threads = threads;
@@ -87,8 +89,6 @@ train::DaggerOptions dagger_options(const ExperimentConfig& c, const std::string
   o.progress = progress;
   return o;
 }
-
-}  // namespace
 
 TableResult run_table(const TableRunOptions& options) {
   const ExperimentConfig& c = options.config;
@@ -154,7 +154,7 @@ TableResult run_table(const TableRunOptions& options) {
                               row_name(algo, model) + " " + mode;
     auto cached = read_json_if(result_file);
     const train::DaggerOptions dagger =
-        dagger_options(c, algo, model, mode, run_dir.string(), options.threads, options.progress);
+        cell_options(c, algo, model, mode, run_dir.string(), options.threads, options.progress);
     if (cached && cached->value("key", json()) == eval_key(c) && cached->value("options", json()) == dagger.to_json()) {
       CellResult cell = cell_from_json(cached->at("cell"));
       say(options.progress, label + ": finished earlier (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +

@@ -265,6 +265,33 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_THROW(ExperimentConfig::from_json(bad), std::invalid_argument);
   bad["mirror"] = {{"easy", true}, {"hard", "no"}};
   EXPECT_THROW(ExperimentConfig::from_json(bad), std::invalid_argument);
+
+  // drop_repeats per mode, as mirror; the run of each cell gets its mode's value.
+  nlohmann::json repeats = by_mode;
+  repeats["drop_repeats"] = {{"easy", true}, {"hard", false}};
+  const ExperimentConfig r = ExperimentConfig::from_json(repeats);
+  EXPECT_TRUE(r.drop_repeats_for("easy"));
+  EXPECT_FALSE(r.drop_repeats_for("hard"));
+  EXPECT_EQ(r.to_json()["drop_repeats"], repeats["drop_repeats"]);
+  EXPECT_EQ(ExperimentConfig::from_json(r.to_json()).to_json(), r.to_json());
+  EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).drop_repeats_for("easy"));
+  EXPECT_TRUE(ExperimentConfig::from_json({{"drop_repeats", true}}).drop_repeats_for("easy"));
+  repeats["drop_repeats"] = {{"easy", true}};  // hard names no value
+  EXPECT_THROW(ExperimentConfig::from_json(repeats), std::invalid_argument);
+  repeats["drop_repeats"] = {{"easy", true}, {"hard", 0}};
+  EXPECT_THROW(ExperimentConfig::from_json(repeats), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"drop_repeats", "yes"}}), std::invalid_argument);
+  // Each cell's run gets its own mode's values.
+  const train::DaggerOptions easy = cell_options(r, "dagger", "ga", "easy", "run", 2, false);
+  const train::DaggerOptions hard = cell_options(r, "dagger", "ga", "hard", "run", 2, false);
+  EXPECT_EQ(easy.oracle, "direct");
+  EXPECT_TRUE(easy.mirror);
+  EXPECT_TRUE(easy.drop_repeats);
+  EXPECT_EQ(hard.oracle, "scan");
+  EXPECT_FALSE(hard.mirror);
+  EXPECT_FALSE(hard.drop_repeats);
+  EXPECT_EQ(hard.mode, Mode::Hard);
+  EXPECT_EQ(hard.algo, train::ImitationAlgo::dagger);
   ExperimentConfig c = ExperimentConfig::from_json({{"env", {{"width", 75}, {"height", 42}}}, {"rounds", 2}});
   EXPECT_EQ(c.env.width, 75);
   EXPECT_EQ(c.rounds, 2);
