@@ -200,14 +200,18 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
     EXPECT_EQ(c.algos.size(), 2u);
     EXPECT_EQ(c.models.size(), 2u);
   }
-  // The README reads the small table as the full table's easy column: same settings, same seeds.
+  // The small preset is the full preset's easy column (same settings, same seeds), but for
+  // its DAgger cells leaving out repeated states, which makes them about a quarter faster.
   const std::string dir = std::string(RAYGATE_SOURCE_DIR) + "/data/experiments/";
   ExperimentConfig small = ExperimentConfig::load(dir + "small.json");
   ExperimentConfig full = ExperimentConfig::load(dir + "full.json");
   EXPECT_EQ(small.modes, std::vector<std::string>{"easy"});
   EXPECT_EQ(full.modes, (std::vector<std::string>{"easy", "medium", "hard"}));
+  EXPECT_TRUE(small.drop_repeats_for("easy"));
+  for (const std::string& mode : full.modes) EXPECT_FALSE(full.drop_repeats_for(mode)) << mode;
   full.name = small.name;
   full.modes = small.modes;
+  full.drop_repeats = true;
   EXPECT_EQ(full.to_json(), small.to_json());
 
   EXPECT_THROW(ExperimentConfig::from_json({{"rounds", 0}}), std::invalid_argument);
