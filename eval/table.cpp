@@ -303,6 +303,10 @@ T value_for_mode(const std::map<std::string, T>& by_mode, const T& every, const 
 }
 }  // namespace
 
+int ExperimentConfig::episodes_for(const std::string& mode) const {
+  return value_for_mode(episodes_per_round_by_mode, episodes_per_round, mode);
+}
+
 std::string ExperimentConfig::oracle_for(const std::string& mode) const {
   return value_for_mode(oracle_by_mode, oracle, mode);
 }
@@ -331,7 +335,8 @@ void ExperimentConfig::validate() const {
   check_members("models", models, {"concat", "ga"});
   check_members("modes", modes, {"easy", "medium", "hard"});
   if (rounds < 1) fail("rounds must be at least 1");
-  if (episodes_per_round < 1) fail("episodes_per_round must be at least 1");
+  for (const std::string& mode : modes)
+    if (episodes_for(mode) < 1) fail("episodes_per_round must be at least 1, not " + std::to_string(episodes_for(mode)));
   if (epochs < 0) fail("epochs must not be negative");
   if (eval_episodes < 1) fail("eval_episodes must be at least 1");
   if (curve_eval_episodes < 0) fail("curve_eval_episodes must not be negative");
@@ -369,11 +374,12 @@ json per_mode_json(const std::vector<std::string>& modes, const std::function<T(
 }  // namespace
 
 json ExperimentConfig::to_json() const {
+  const json episodes_json = per_mode_json<int>(modes, [&](const std::string& m) { return episodes_for(m); });
   const json oracle_json = per_mode_json<std::string>(modes, [&](const std::string& m) { return oracle_for(m); });
   const json mirror_json = per_mode_json<bool>(modes, [&](const std::string& m) { return mirror_for(m); });
   const json repeats_json = per_mode_json<bool>(modes, [&](const std::string& m) { return drop_repeats_for(m); });
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
-          {"episodes_per_round", episodes_per_round}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
+          {"episodes_per_round", episodes_json}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json},
           {"actions", actions}, {"learner_actions", learner_actions}, {"batch", batch}, {"lr", lr},
           {"lr_end", lr_end}, {"loss", loss},
@@ -383,12 +389,10 @@ json ExperimentConfig::to_json() const {
 
 namespace {
 
-// An integer key of a preset, or `fallback` when absent. json::value would truncate 2.5 to 2
-// and wrap 4294967300 to 4 silently: both are refused here.
+// An integer value of a preset's `key`. json::value would truncate 2.5 to 2 and wrap
+// 4294967300 to 4 silently: both are refused here.
 template <typename T>
-T integer_key(const json& j, const char* key, T fallback) {
-  if (!j.contains(key)) return fallback;
-  const json& v = j.at(key);
+T integer_value(const json& v, const char* key) {
   bool fits = v.is_number_integer();
   if (fits && v.is_number_unsigned())
     fits = v.get<uint64_t>() <= uint64_t(std::numeric_limits<T>::max());
@@ -399,6 +403,12 @@ T integer_key(const json& j, const char* key, T fallback) {
     throw std::invalid_argument(std::string("experiment config: ") + key + " must be a whole number in range, got " +
                                 v.dump());
   return v.is_number_unsigned() ? T(v.get<uint64_t>()) : T(v.get<int64_t>());
+}
+
+// An integer key of a preset, or `fallback` when absent.
+template <typename T>
+T integer_key(const json& j, const char* key, T fallback) {
+  return j.contains(key) ? integer_value<T>(j.at(key), key) : fallback;
 }
 
 // A key that takes one value for every mode, or an object naming each mode of `modes`.
@@ -448,7 +458,8 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.models = j.value("models", c.models);
     c.modes = j.value("modes", c.modes);
     c.rounds = integer_key(j, "rounds", c.rounds);
-    c.episodes_per_round = integer_key(j, "episodes_per_round", c.episodes_per_round);
+    read_per_mode<int>(j, "episodes_per_round", c.modes, c.episodes_per_round, c.episodes_per_round_by_mode,
+                       [](const json& v) { return integer_value<int>(v, "episodes_per_round"); });
     c.epochs = integer_key(j, "epochs", c.epochs);
     c.eval_episodes = integer_key(j, "eval_episodes", c.eval_episodes);
     c.curve_eval_episodes = integer_key(j, "curve_eval_episodes", c.curve_eval_episodes);

@@ -84,7 +84,8 @@ struct ExperimentConfig {
   std::vector<std::string> models{"concat", "ga"};
   std::vector<std::string> modes{"easy"};
   int rounds = 4;
-  int episodes_per_round = 100;
+  int episodes_per_round = 100;   // per mode too, as oracle below
+  std::map<std::string, int> episodes_per_round_by_mode;
   int epochs = 10;
   int eval_episodes = 100;        // per cell and split, at the end
   int curve_eval_episodes = 100;  // MT episodes after each round (0: no curve)
@@ -109,6 +110,7 @@ struct ExperimentConfig {
   double val_fraction = 0.05;     // episodes held out of each round's training (validation line)
   EnvConfig env;                  // image size etc.; default: the paper's 300x168
 
+  int episodes_for(const std::string& mode) const;  // episodes per round
   std::string oracle_for(const std::string& mode) const;
   bool mirror_for(const std::string& mode) const;
   bool drop_repeats_for(const std::string& mode) const;
@@ -137,7 +139,7 @@ struct TableRunOptions {
 TableResult run_table(const TableRunOptions& options);
 
 // The BC/DAgger run of one cell: the preset's settings, with the mode's own value of each
-// per-mode key (oracle, mirror, drop_repeats).
+// per-mode key (episodes_per_round, oracle, mirror, drop_repeats).
 train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& algo, const std::string& model,
                                   const std::string& mode, const std::string& run_dir, int threads, bool progress);
 

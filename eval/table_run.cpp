@@ -69,7 +69,7 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   o.model = train::parse_model_kind(model);
   o.mode = parse_mode(mode);
   o.rounds = c.rounds;
-  o.episodes_per_round = c.episodes_per_round;
+  o.episodes_per_round = c.episodes_for(mode);
   o.epochs = c.epochs;
   o.seed = c.seed;
   o.oracle = c.oracle_for(mode);
@@ -163,7 +163,7 @@ TableResult run_table(const TableRunOptions& options) {
       continue;
     }
     say(options.progress, label + ": " + std::to_string(c.rounds) + " rounds of " +
-                              std::to_string(c.episodes_per_round) + " episodes, " + std::to_string(c.epochs) +
+                              std::to_string(c.episodes_for(mode)) + " episodes, " + std::to_string(c.epochs) +
                               " epochs each");
     train::RoundEvaluator curve;
     if (c.curve_eval_episodes > 0)

@@ -644,6 +644,7 @@ TEST(BadConfig, ExperimentPresetIsOneLine) {
       {"unknown-algo", R"({"name": "x", "algos": ["ppo"]})"},
       {"zero-rounds", R"({"name": "x", "rounds": 0})"},
       {"negative-episodes", R"({"name": "x", "episodes_per_round": -4})"},
+      {"fractional-episodes-of-a-mode", R"({"name": "x", "modes": ["easy"], "episodes_per_round": {"easy": 2.5}})"},
       {"wrong-type", R"({"name": "x", "epochs": "ten"})"},
       {"rounds-overflow", R"({"name": "x", "rounds": 4294967300})"},
       {"fractional-epochs", R"({"name": "x", "epochs": 2.5})"},

@@ -285,6 +285,20 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   repeats["drop_repeats"] = {{"easy", true}, {"hard", 0}};
   EXPECT_THROW(ExperimentConfig::from_json(repeats), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"drop_repeats", "yes"}}), std::invalid_argument);
+  // episodes_per_round per mode, a whole number of at least 1 for each.
+  nlohmann::json episodes = by_mode;
+  episodes["episodes_per_round"] = {{"easy", 100}, {"hard", 400}};
+  const ExperimentConfig e = ExperimentConfig::from_json(episodes);
+  EXPECT_EQ(e.episodes_for("easy"), 100);
+  EXPECT_EQ(e.episodes_for("hard"), 400);
+  EXPECT_EQ(e.to_json()["episodes_per_round"], episodes["episodes_per_round"]);
+  EXPECT_EQ(cell_options(e, "bc", "concat", "hard", "run", 1, false).episodes_per_round, 400);
+  EXPECT_EQ(cell_options(e, "bc", "concat", "easy", "run", 1, false).episodes_per_round, 100);
+  EXPECT_EQ(ExperimentConfig::from_json({{"episodes_per_round", 7}}).episodes_for("medium"), 7);
+  for (const nlohmann::json& bad_value : {nlohmann::json(0), nlohmann::json(2.5), nlohmann::json("400")}) {
+    episodes["episodes_per_round"] = {{"easy", 100}, {"hard", bad_value}};
+    EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument) << bad_value;
+  }
   // Each cell's run gets its own mode's values.
   const train::DaggerOptions easy = cell_options(r, "dagger", "ga", "easy", "run", 2, false);
   const train::DaggerOptions hard = cell_options(r, "dagger", "ga", "hard", "run", 2, false);
