@@ -311,7 +311,9 @@ std::string ExperimentConfig::oracle_for(const std::string& mode) const {
   return value_for_mode(oracle_by_mode, oracle, mode);
 }
 
-bool ExperimentConfig::mirror_for(const std::string& mode) const { return value_for_mode(mirror_by_mode, mirror, mode); }
+bool ExperimentConfig::mirror_for(const std::string& mode) const {
+  return value_for_mode(mirror_by_mode, mirror, mode);
+}
 
 bool ExperimentConfig::drop_repeats_for(const std::string& mode) const {
   return value_for_mode(drop_repeats_by_mode, drop_repeats, mode);

@@ -201,7 +201,7 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
     EXPECT_EQ(c.models.size(), 2u);
   }
   // The small preset is the full preset's easy column (same settings, same seeds), but for
-  // its DAgger cells leaving out repeated states, which makes them about a quarter faster.
+  // its DAgger cells leaving out repeated states (12-23% faster, docs/experiments.md).
   const std::string dir = std::string(RAYGATE_SOURCE_DIR) + "/data/experiments/";
   ExperimentConfig small = ExperimentConfig::load(dir + "small.json");
   ExperimentConfig full = ExperimentConfig::load(dir + "full.json");
