@@ -307,6 +307,10 @@ int ExperimentConfig::episodes_for(const std::string& mode) const {
   return value_for_mode(episodes_per_round_by_mode, episodes_per_round, mode);
 }
 
+int ExperimentConfig::epochs_for(const std::string& mode) const {
+  return value_for_mode(epochs_by_mode, epochs, mode);
+}
+
 std::string ExperimentConfig::oracle_for(const std::string& mode) const {
   return value_for_mode(oracle_by_mode, oracle, mode);
 }
@@ -339,7 +343,8 @@ void ExperimentConfig::validate() const {
   if (rounds < 1) fail("rounds must be at least 1");
   for (const std::string& mode : modes)
     if (episodes_for(mode) < 1) fail("episodes_per_round must be at least 1, not " + std::to_string(episodes_for(mode)));
-  if (epochs < 0) fail("epochs must not be negative");
+  for (const std::string& mode : modes)
+    if (epochs_for(mode) < 0) fail("epochs must not be negative, not " + std::to_string(epochs_for(mode)));
   if (eval_episodes < 1) fail("eval_episodes must be at least 1");
   if (curve_eval_episodes < 0) fail("curve_eval_episodes must not be negative");
   if (seed >= (uint64_t{1} << 32)) fail("seed must be below 2^32");
@@ -377,11 +382,12 @@ json per_mode_json(const std::vector<std::string>& modes, const std::function<T(
 
 json ExperimentConfig::to_json() const {
   const json episodes_json = per_mode_json<int>(modes, [&](const std::string& m) { return episodes_for(m); });
+  const json epochs_json = per_mode_json<int>(modes, [&](const std::string& m) { return epochs_for(m); });
   const json oracle_json = per_mode_json<std::string>(modes, [&](const std::string& m) { return oracle_for(m); });
   const json mirror_json = per_mode_json<bool>(modes, [&](const std::string& m) { return mirror_for(m); });
   const json repeats_json = per_mode_json<bool>(modes, [&](const std::string& m) { return drop_repeats_for(m); });
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
-          {"episodes_per_round", episodes_json}, {"epochs", epochs}, {"eval_episodes", eval_episodes},
+          {"episodes_per_round", episodes_json}, {"epochs", epochs_json}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json},
           {"actions", actions}, {"learner_actions", learner_actions}, {"batch", batch}, {"lr", lr},
           {"lr_end", lr_end}, {"loss", loss},
@@ -462,7 +468,8 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.rounds = integer_key(j, "rounds", c.rounds);
     read_per_mode<int>(j, "episodes_per_round", c.modes, c.episodes_per_round, c.episodes_per_round_by_mode,
                        [](const json& v) { return integer_value<int>(v, "episodes_per_round"); });
-    c.epochs = integer_key(j, "epochs", c.epochs);
+    read_per_mode<int>(j, "epochs", c.modes, c.epochs, c.epochs_by_mode,
+                       [](const json& v) { return integer_value<int>(v, "epochs"); });
     c.eval_episodes = integer_key(j, "eval_episodes", c.eval_episodes);
     c.curve_eval_episodes = integer_key(j, "curve_eval_episodes", c.curve_eval_episodes);
     c.seed = integer_key(j, "seed", c.seed);

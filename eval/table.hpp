@@ -86,7 +86,8 @@ struct ExperimentConfig {
   int rounds = 4;
   int episodes_per_round = 100;   // per mode too, as oracle below
   std::map<std::string, int> episodes_per_round_by_mode;
-  int epochs = 10;
+  int epochs = 10;                // per round; per mode too
+  std::map<std::string, int> epochs_by_mode;
   int eval_episodes = 100;        // per cell and split, at the end
   int curve_eval_episodes = 100;  // MT episodes after each round (0: no curve)
   uint64_t seed = 1;              // run seed (train maps) and evaluation seed
@@ -111,6 +112,7 @@ struct ExperimentConfig {
   EnvConfig env;                  // image size etc.; default: the paper's 300x168
 
   int episodes_for(const std::string& mode) const;  // episodes per round
+  int epochs_for(const std::string& mode) const;
   std::string oracle_for(const std::string& mode) const;
   bool mirror_for(const std::string& mode) const;
   bool drop_repeats_for(const std::string& mode) const;
@@ -139,7 +141,7 @@ struct TableRunOptions {
 TableResult run_table(const TableRunOptions& options);
 
 // The BC/DAgger run of one cell: the preset's settings, with the mode's own value of each
-// per-mode key (episodes_per_round, oracle, mirror, drop_repeats).
+// per-mode key (episodes_per_round, epochs, oracle, mirror, drop_repeats).
 train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& algo, const std::string& model,
                                   const std::string& mode, const std::string& run_dir, int threads, bool progress);
 

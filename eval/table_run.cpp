@@ -70,7 +70,7 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   o.mode = parse_mode(mode);
   o.rounds = c.rounds;
   o.episodes_per_round = c.episodes_for(mode);
-  o.epochs = c.epochs;
+  o.epochs = c.epochs_for(mode);
   o.seed = c.seed;
   o.oracle = c.oracle_for(mode);
   o.env = c.env;
@@ -163,7 +163,7 @@ TableResult run_table(const TableRunOptions& options) {
       continue;
     }
     say(options.progress, label + ": " + std::to_string(c.rounds) + " rounds of " +
-                              std::to_string(c.episodes_for(mode)) + " episodes, " + std::to_string(c.epochs) +
+                              std::to_string(c.episodes_for(mode)) + " episodes, " + std::to_string(c.epochs_for(mode)) +
                               " epochs each");
     train::RoundEvaluator curve;
     if (c.curve_eval_episodes > 0)

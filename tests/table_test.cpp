@@ -295,6 +295,19 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_EQ(cell_options(e, "bc", "concat", "hard", "run", 1, false).episodes_per_round, 400);
   EXPECT_EQ(cell_options(e, "bc", "concat", "easy", "run", 1, false).episodes_per_round, 100);
   EXPECT_EQ(ExperimentConfig::from_json({{"episodes_per_round", 7}}).episodes_for("medium"), 7);
+  // epochs too: e.g. medium with four times the episodes at fewer epochs.
+  episodes["epochs"] = {{"easy", 15}, {"hard", 4}};
+  const ExperimentConfig ep = ExperimentConfig::from_json(episodes);
+  EXPECT_EQ(ep.epochs_for("easy"), 15);
+  EXPECT_EQ(ep.epochs_for("hard"), 4);
+  EXPECT_EQ(ep.to_json()["epochs"], episodes["epochs"]);
+  EXPECT_EQ(cell_options(ep, "dagger", "ga", "hard", "run", 1, false).epochs, 4);
+  EXPECT_EQ(ExperimentConfig::from_json({{"epochs", 3}}).epochs_for("hard"), 3);
+  episodes["epochs"] = {{"easy", 15}, {"hard", -1}};
+  EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument);
+  episodes["epochs"] = {{"easy", 15}};
+  EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument);
+  episodes.erase("epochs");
   for (const nlohmann::json& bad_value : {nlohmann::json(0), nlohmann::json(2.5), nlohmann::json("400")}) {
     episodes["episodes_per_round"] = {{"easy", 100}, {"hard", bad_value}};
     EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument) << bad_value;
