@@ -294,35 +294,6 @@ void write_table(const std::string& dir, const TableResult& t) {
 // ---------------------------------------------------------------------------------------
 // Presets.
 
-namespace {
-// A mode's own value of a per-mode key, else the one for every mode.
-template <typename T>
-T value_for_mode(const std::map<std::string, T>& by_mode, const T& every, const std::string& mode) {
-  auto it = by_mode.find(mode);
-  return it == by_mode.end() ? every : it->second;
-}
-}  // namespace
-
-int ExperimentConfig::episodes_for(const std::string& mode) const {
-  return value_for_mode(episodes_per_round_by_mode, episodes_per_round, mode);
-}
-
-int ExperimentConfig::epochs_for(const std::string& mode) const {
-  return value_for_mode(epochs_by_mode, epochs, mode);
-}
-
-std::string ExperimentConfig::oracle_for(const std::string& mode) const {
-  return value_for_mode(oracle_by_mode, oracle, mode);
-}
-
-bool ExperimentConfig::mirror_for(const std::string& mode) const {
-  return value_for_mode(mirror_by_mode, mirror, mode);
-}
-
-bool ExperimentConfig::drop_repeats_for(const std::string& mode) const {
-  return value_for_mode(drop_repeats_by_mode, drop_repeats, mode);
-}
-
 void ExperimentConfig::validate() const {
   auto fail = [&](const std::string& what) { throw std::invalid_argument("experiment " + quoted(name) + ": " + what); };
   auto check_members = [&](const char* key, const std::vector<std::string>& v, std::set<std::string> allowed) {
@@ -342,16 +313,16 @@ void ExperimentConfig::validate() const {
   check_members("modes", modes, {"easy", "medium", "hard"});
   if (rounds < 1) fail("rounds must be at least 1");
   for (const std::string& mode : modes)
-    if (episodes_for(mode) < 1) fail("episodes_per_round must be at least 1, not " + std::to_string(episodes_for(mode)));
+    if (episodes_per_round.for_mode(mode) < 1) fail("episodes_per_round must be at least 1, not " + std::to_string(episodes_per_round.for_mode(mode)));
   for (const std::string& mode : modes)
-    if (epochs_for(mode) < 0) fail("epochs must not be negative, not " + std::to_string(epochs_for(mode)));
+    if (epochs.for_mode(mode) < 0) fail("epochs must not be negative, not " + std::to_string(epochs.for_mode(mode)));
   if (eval_episodes < 1) fail("eval_episodes must be at least 1");
   if (curve_eval_episodes < 0) fail("curve_eval_episodes must not be negative");
   if (seed >= (uint64_t{1} << 32)) fail("seed must be below 2^32");
   for (const std::string& mode : modes) {
-    const std::string variant = oracle_for(mode);
+    const std::string variant = oracle.for_mode(mode);
     check_either("oracle", variant, "direct", "scan");
-    if (mirror_for(mode) && variant != "direct")
+    if (mirror.for_mode(mode) && variant != "direct")
       fail("mirror needs the direct oracle (the scan oracle's search turns are one-sided), " + mode + " has " +
            quoted(variant));
   }
@@ -370,9 +341,9 @@ namespace {
 
 // One value when every mode has the same, else an object naming each mode.
 template <typename T>
-json per_mode_json(const std::vector<std::string>& modes, const std::function<T(const std::string&)>& value_for) {
+json per_mode_json(const std::vector<std::string>& modes, const PerMode<T>& key) {
   json by_mode = json::object();
-  for (const std::string& mode : modes) by_mode[mode] = value_for(mode);
+  for (const std::string& mode : modes) by_mode[mode] = key.for_mode(mode);
   for (const json& v : by_mode)
     if (v != *by_mode.begin()) return by_mode;
   return by_mode.empty() ? json() : *by_mode.begin();
@@ -381,11 +352,11 @@ json per_mode_json(const std::vector<std::string>& modes, const std::function<T(
 }  // namespace
 
 json ExperimentConfig::to_json() const {
-  const json episodes_json = per_mode_json<int>(modes, [&](const std::string& m) { return episodes_for(m); });
-  const json epochs_json = per_mode_json<int>(modes, [&](const std::string& m) { return epochs_for(m); });
-  const json oracle_json = per_mode_json<std::string>(modes, [&](const std::string& m) { return oracle_for(m); });
-  const json mirror_json = per_mode_json<bool>(modes, [&](const std::string& m) { return mirror_for(m); });
-  const json repeats_json = per_mode_json<bool>(modes, [&](const std::string& m) { return drop_repeats_for(m); });
+  const json episodes_json = per_mode_json(modes, episodes_per_round);
+  const json epochs_json = per_mode_json(modes, epochs);
+  const json oracle_json = per_mode_json(modes, oracle);
+  const json mirror_json = per_mode_json(modes, mirror);
+  const json repeats_json = per_mode_json(modes, drop_repeats);
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
           {"episodes_per_round", episodes_json}, {"epochs", epochs_json}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json},
@@ -421,14 +392,15 @@ T integer_key(const json& j, const char* key, T fallback) {
 
 // A key that takes one value for every mode, or an object naming each mode of `modes`.
 template <typename T>
-void read_per_mode(const json& j, const char* key, const std::vector<std::string>& modes, T& every,
-                   std::map<std::string, T>& by_mode, const std::function<T(const json&)>& read) {
+void read_per_mode(const json& j, const char* key, const std::vector<std::string>& modes, PerMode<T>& out,
+                   const std::function<T(const json&)>& read) {
   if (!j.contains(key)) return;
   const json& v = j.at(key);
   if (!v.is_object()) {
-    every = read(v);
+    out = PerMode<T>(read(v));
     return;
   }
+  std::map<std::string, T>& by_mode = out.by_mode;
   for (const auto& [mode, value] : v.items()) {
     if (std::find(modes.begin(), modes.end(), mode) == modes.end())
       throw std::invalid_argument(std::string("experiment config: ") + key + " names mode " + quoted(mode) +
@@ -466,14 +438,14 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.models = j.value("models", c.models);
     c.modes = j.value("modes", c.modes);
     c.rounds = integer_key(j, "rounds", c.rounds);
-    read_per_mode<int>(j, "episodes_per_round", c.modes, c.episodes_per_round, c.episodes_per_round_by_mode,
+    read_per_mode<int>(j, "episodes_per_round", c.modes, c.episodes_per_round,
                        [](const json& v) { return integer_value<int>(v, "episodes_per_round"); });
-    read_per_mode<int>(j, "epochs", c.modes, c.epochs, c.epochs_by_mode,
+    read_per_mode<int>(j, "epochs", c.modes, c.epochs,
                        [](const json& v) { return integer_value<int>(v, "epochs"); });
     c.eval_episodes = integer_key(j, "eval_episodes", c.eval_episodes);
     c.curve_eval_episodes = integer_key(j, "curve_eval_episodes", c.curve_eval_episodes);
     c.seed = integer_key(j, "seed", c.seed);
-    read_per_mode<std::string>(j, "oracle", c.modes, c.oracle, c.oracle_by_mode,
+    read_per_mode<std::string>(j, "oracle", c.modes, c.oracle,
                                [](const json& v) { return v.get<std::string>(); });
     c.actions = j.value("actions", c.actions);
     c.learner_actions = j.value("learner_actions", c.learner_actions);
@@ -481,9 +453,9 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.lr = j.value("lr", c.lr);
     c.lr_end = j.value("lr_end", c.lr_end);
     c.loss = j.value("loss", c.loss);
-    read_per_mode<bool>(j, "mirror", c.modes, c.mirror, c.mirror_by_mode, boolean("mirror"));
+    read_per_mode<bool>(j, "mirror", c.modes, c.mirror, boolean("mirror"));
     if (j.contains("previous_action")) c.previous_action = boolean("previous_action")(j.at("previous_action"));
-    read_per_mode<bool>(j, "drop_repeats", c.modes, c.drop_repeats, c.drop_repeats_by_mode, boolean("drop_repeats"));
+    read_per_mode<bool>(j, "drop_repeats", c.modes, c.drop_repeats, boolean("drop_repeats"));
     c.val_fraction = j.value("val_fraction", c.val_fraction);
     c.relabel = j.value("relabel", c.relabel);
   } catch (const json::exception& e) {

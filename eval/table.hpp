@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "eval/per_mode.hpp"
 #include "generator/config.hpp"
 #include "train/dagger.hpp"
 
@@ -84,38 +85,25 @@ struct ExperimentConfig {
   std::vector<std::string> models{"concat", "ga"};
   std::vector<std::string> modes{"easy"};
   int rounds = 4;
-  int episodes_per_round = 100;   // per mode too, as oracle below
-  std::map<std::string, int> episodes_per_round_by_mode;
-  int epochs = 10;                // per round; per mode too
-  std::map<std::string, int> epochs_by_mode;
+  // The PerMode keys take one value or one per mode (eval/per_mode.hpp).
+  PerMode<int> episodes_per_round{100};
+  PerMode<int> epochs{10};        // per round
   int eval_episodes = 100;        // per cell and split, at the end
   int curve_eval_episodes = 100;  // MT episodes after each round (0: no curve)
   uint64_t seed = 1;              // run seed (train maps) and evaluation seed
-  // Oracle variant (labels and the upper-bound row) and mirrored training states (direct
-  // oracle only), for every mode unless a mode's own value is given: in JSON either one
-  // value or an object naming each mode, e.g. "oracle": {"easy": "direct", "hard": "scan"}.
-  std::string oracle = "direct";
-  std::map<std::string, std::string> oracle_by_mode;
+  PerMode<std::string> oracle{"direct"};  // labels and the upper-bound row: direct | scan
   std::string actions = "greedy"; // how the evaluated networks act: greedy | sample (and greedy too)
   std::string learner_actions = "greedy";  // how DAgger's learner acts while collecting
   int batch = 32;
   double lr = 7e-4;
   double lr_end = 0;              // > 0: each round's rate falls linearly to this
   std::string loss = "huber";
-  bool mirror = false;
-  std::map<std::string, bool> mirror_by_mode;
+  PerMode<bool> mirror{false};    // mirrored training states (direct oracle only)
   double relabel = 0;             // share of training states relabelled with other objects
   bool previous_action = false;   // networks that also read the previous action
-  bool drop_repeats = false;      // train on each distinct state of an episode once (per mode too)
-  std::map<std::string, bool> drop_repeats_by_mode;
+  PerMode<bool> drop_repeats{false};  // train on each distinct state of an episode once
   double val_fraction = 0.05;     // episodes held out of each round's training (validation line)
   EnvConfig env;                  // image size etc.; default: the paper's 300x168
-
-  int episodes_for(const std::string& mode) const;  // episodes per round
-  int epochs_for(const std::string& mode) const;
-  std::string oracle_for(const std::string& mode) const;
-  bool mirror_for(const std::string& mode) const;
-  bool drop_repeats_for(const std::string& mode) const;
 
   void validate() const;  // throws std::invalid_argument naming the bad key
   nlohmann::json to_json() const;

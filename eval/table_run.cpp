@@ -69,19 +69,19 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   o.model = train::parse_model_kind(model);
   o.mode = parse_mode(mode);
   o.rounds = c.rounds;
-  o.episodes_per_round = c.episodes_for(mode);
-  o.epochs = c.epochs_for(mode);
+  o.episodes_per_round = c.episodes_per_round.for_mode(mode);
+  o.epochs = c.epochs.for_mode(mode);
   o.seed = c.seed;
-  o.oracle = c.oracle_for(mode);
+  o.oracle = c.oracle.for_mode(mode);
   o.env = c.env;
   o.batch = c.batch;
   o.lr = c.lr;
   o.lr_end = c.lr_end;
   o.loss = train::parse_loss_kind(c.loss);
-  o.mirror = c.mirror_for(mode);
+  o.mirror = c.mirror.for_mode(mode);
   o.relabel = c.relabel;
   o.previous_action = c.previous_action;
-  o.drop_repeats = c.drop_repeats_for(mode);
+  o.drop_repeats = c.drop_repeats.for_mode(mode);
   o.learner_actions = train::parse_action_choice(c.learner_actions);
   o.val_fraction = c.val_fraction;
   o.threads = threads;
@@ -108,7 +108,7 @@ TableResult run_table(const TableRunOptions& options) {
   for (const std::string& mode : c.modes) {
     const fs::path file = fs::path(options.out_dir) / ("oracle-" + mode + ".json");
     auto cached = read_json_if(file);
-    const std::string variant = c.oracle_for(mode);
+    const std::string variant = c.oracle.for_mode(mode);
     OracleRow row;
     if (cached && cached->value("key", json()) == eval_key(c) && cached->value("variant", "") == variant) {
       row.mode = mode;
@@ -163,8 +163,8 @@ TableResult run_table(const TableRunOptions& options) {
       continue;
     }
     say(options.progress, label + ": " + std::to_string(c.rounds) + " rounds of " +
-                              std::to_string(c.episodes_for(mode)) + " episodes, " + std::to_string(c.epochs_for(mode)) +
-                              " epochs each");
+                              std::to_string(c.episodes_per_round.for_mode(mode)) + " episodes, " +
+                              std::to_string(c.epochs.for_mode(mode)) + " epochs each");
     train::RoundEvaluator curve;
     if (c.curve_eval_episodes > 0)
       curve = [&](const std::string& checkpoint, int) {

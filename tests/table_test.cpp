@@ -207,8 +207,8 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   ExperimentConfig full = ExperimentConfig::load(dir + "full.json");
   EXPECT_EQ(small.modes, std::vector<std::string>{"easy"});
   EXPECT_EQ(full.modes, (std::vector<std::string>{"easy", "medium", "hard"}));
-  EXPECT_TRUE(small.drop_repeats_for("easy"));
-  for (const std::string& mode : full.modes) EXPECT_FALSE(full.drop_repeats_for(mode)) << mode;
+  EXPECT_TRUE(small.drop_repeats.for_mode("easy"));
+  for (const std::string& mode : full.modes) EXPECT_FALSE(full.drop_repeats.for_mode(mode)) << mode;
   full.name = small.name;
   full.modes = small.modes;
   full.drop_repeats = true;
@@ -220,8 +220,8 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_THROW(ExperimentConfig::from_json({{"lr", -1}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"mirror", "yes"}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"mirror", true}, {"oracle", "scan"}}), std::invalid_argument);
-  EXPECT_TRUE(ExperimentConfig::from_json({{"mirror", true}}).mirror);
-  EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).mirror);
+  EXPECT_TRUE(ExperimentConfig::from_json({{"mirror", true}}).mirror.for_mode("easy"));
+  EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).mirror.for_mode("easy"));
   EXPECT_EQ(ExperimentConfig::from_json({{"relabel", 0.5}}).relabel, 0.5);
   EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).relabel, 0);
   EXPECT_THROW(ExperimentConfig::from_json({{"relabel", 1.5}}), std::invalid_argument);
@@ -246,17 +246,17 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
                                   {"oracle", {{"easy", "direct"}, {"hard", "scan"}}},
                                   {"mirror", {{"easy", true}, {"hard", false}}}};
   ExperimentConfig m = ExperimentConfig::from_json(by_mode);
-  EXPECT_EQ(m.oracle_for("easy"), "direct");
-  EXPECT_EQ(m.oracle_for("hard"), "scan");
-  EXPECT_TRUE(m.mirror_for("easy"));
-  EXPECT_FALSE(m.mirror_for("hard"));
+  EXPECT_EQ(m.oracle.for_mode("easy"), "direct");
+  EXPECT_EQ(m.oracle.for_mode("hard"), "scan");
+  EXPECT_TRUE(m.mirror.for_mode("easy"));
+  EXPECT_FALSE(m.mirror.for_mode("hard"));
   EXPECT_EQ(m.to_json()["oracle"], by_mode["oracle"]);
   EXPECT_EQ(m.to_json()["mirror"], by_mode["mirror"]);
   EXPECT_EQ(ExperimentConfig::from_json(m.to_json()).to_json(), m.to_json());
   m.modes = {"easy"};
   EXPECT_EQ(m.to_json()["oracle"], "direct");
   EXPECT_EQ(m.to_json()["mirror"], true);
-  EXPECT_EQ(ExperimentConfig::from_json({{"oracle", "scan"}}).oracle_for("easy"), "scan");
+  EXPECT_EQ(ExperimentConfig::from_json({{"oracle", "scan"}}).oracle.for_mode("easy"), "scan");
   nlohmann::json bad = by_mode;
   bad["oracle"] = {{"easy", "direct"}};  // hard names no variant
   EXPECT_THROW(ExperimentConfig::from_json(bad), std::invalid_argument);
@@ -274,12 +274,12 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   nlohmann::json repeats = by_mode;
   repeats["drop_repeats"] = {{"easy", true}, {"hard", false}};
   const ExperimentConfig r = ExperimentConfig::from_json(repeats);
-  EXPECT_TRUE(r.drop_repeats_for("easy"));
-  EXPECT_FALSE(r.drop_repeats_for("hard"));
+  EXPECT_TRUE(r.drop_repeats.for_mode("easy"));
+  EXPECT_FALSE(r.drop_repeats.for_mode("hard"));
   EXPECT_EQ(r.to_json()["drop_repeats"], repeats["drop_repeats"]);
   EXPECT_EQ(ExperimentConfig::from_json(r.to_json()).to_json(), r.to_json());
-  EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).drop_repeats_for("easy"));
-  EXPECT_TRUE(ExperimentConfig::from_json({{"drop_repeats", true}}).drop_repeats_for("easy"));
+  EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).drop_repeats.for_mode("easy"));
+  EXPECT_TRUE(ExperimentConfig::from_json({{"drop_repeats", true}}).drop_repeats.for_mode("easy"));
   repeats["drop_repeats"] = {{"easy", true}};  // hard names no value
   EXPECT_THROW(ExperimentConfig::from_json(repeats), std::invalid_argument);
   repeats["drop_repeats"] = {{"easy", true}, {"hard", 0}};
@@ -289,20 +289,20 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   nlohmann::json episodes = by_mode;
   episodes["episodes_per_round"] = {{"easy", 100}, {"hard", 400}};
   const ExperimentConfig e = ExperimentConfig::from_json(episodes);
-  EXPECT_EQ(e.episodes_for("easy"), 100);
-  EXPECT_EQ(e.episodes_for("hard"), 400);
+  EXPECT_EQ(e.episodes_per_round.for_mode("easy"), 100);
+  EXPECT_EQ(e.episodes_per_round.for_mode("hard"), 400);
   EXPECT_EQ(e.to_json()["episodes_per_round"], episodes["episodes_per_round"]);
   EXPECT_EQ(cell_options(e, "bc", "concat", "hard", "run", 1, false).episodes_per_round, 400);
   EXPECT_EQ(cell_options(e, "bc", "concat", "easy", "run", 1, false).episodes_per_round, 100);
-  EXPECT_EQ(ExperimentConfig::from_json({{"episodes_per_round", 7}}).episodes_for("medium"), 7);
+  EXPECT_EQ(ExperimentConfig::from_json({{"episodes_per_round", 7}}).episodes_per_round.for_mode("medium"), 7);
   // epochs too: e.g. medium with four times the episodes at fewer epochs.
   episodes["epochs"] = {{"easy", 15}, {"hard", 4}};
   const ExperimentConfig ep = ExperimentConfig::from_json(episodes);
-  EXPECT_EQ(ep.epochs_for("easy"), 15);
-  EXPECT_EQ(ep.epochs_for("hard"), 4);
+  EXPECT_EQ(ep.epochs.for_mode("easy"), 15);
+  EXPECT_EQ(ep.epochs.for_mode("hard"), 4);
   EXPECT_EQ(ep.to_json()["epochs"], episodes["epochs"]);
   EXPECT_EQ(cell_options(ep, "dagger", "ga", "hard", "run", 1, false).epochs, 4);
-  EXPECT_EQ(ExperimentConfig::from_json({{"epochs", 3}}).epochs_for("hard"), 3);
+  EXPECT_EQ(ExperimentConfig::from_json({{"epochs", 3}}).epochs.for_mode("hard"), 3);
   episodes["epochs"] = {{"easy", 15}, {"hard", -1}};
   EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument);
   episodes["epochs"] = {{"easy", 15}};
