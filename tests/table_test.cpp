@@ -200,8 +200,9 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
     EXPECT_EQ(c.algos.size(), 2u);
     EXPECT_EQ(c.models.size(), 2u);
   }
-  // The small preset is the full preset's easy column (same settings, same seeds), but for
-  // its DAgger cells leaving out repeated states (12-23% faster, docs/experiments.md).
+  // The small preset is the full preset's easy column (same settings, same seeds) made
+  // cheaper: 3x the episodes at 4 epochs instead of 15, and its DAgger cells leave out
+  // repeated states (12-23% faster, docs/experiments.md).
   const std::string dir = std::string(RAYGATE_SOURCE_DIR) + "/data/experiments/";
   ExperimentConfig small = ExperimentConfig::load(dir + "small.json");
   ExperimentConfig full = ExperimentConfig::load(dir + "full.json");
@@ -211,7 +212,11 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   for (const std::string& mode : full.modes) EXPECT_FALSE(full.drop_repeats.for_mode(mode)) << mode;
   full.name = small.name;
   full.modes = small.modes;
+  EXPECT_EQ(small.episodes_per_round.for_mode("easy"), 3 * full.episodes_per_round.for_mode("easy"));
+  EXPECT_LT(small.epochs.for_mode("easy"), full.epochs.for_mode("easy"));
   full.drop_repeats = true;
+  full.episodes_per_round = small.episodes_per_round;
+  full.epochs = small.epochs;
   EXPECT_EQ(full.to_json(), small.to_json());
 
   EXPECT_THROW(ExperimentConfig::from_json({{"rounds", 0}}), std::invalid_argument);
