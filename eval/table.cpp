@@ -312,20 +312,19 @@ void ExperimentConfig::validate() const {
   check_members("models", models, {"concat", "ga"});
   check_members("modes", modes, {"easy", "medium", "hard"});
   if (rounds < 1) fail("rounds must be at least 1");
-  for (const std::string& mode : modes)
-    if (episodes_per_round.for_mode(mode) < 1) fail("episodes_per_round must be at least 1, not " + std::to_string(episodes_per_round.for_mode(mode)));
-  for (const std::string& mode : modes)
-    if (epochs.for_mode(mode) < 0) fail("epochs must not be negative, not " + std::to_string(epochs.for_mode(mode)));
-  if (eval_episodes < 1) fail("eval_episodes must be at least 1");
-  if (curve_eval_episodes < 0) fail("curve_eval_episodes must not be negative");
-  if (seed >= (uint64_t{1} << 32)) fail("seed must be below 2^32");
-  for (const std::string& mode : modes) {
+  for (const std::string& mode : modes) {  // each mode's own values of the per-mode keys
+    const int episodes = episodes_per_round.for_mode(mode), mode_epochs = epochs.for_mode(mode);
+    if (episodes < 1) fail("episodes_per_round must be at least 1, not " + std::to_string(episodes) + " (" + mode + ")");
+    if (mode_epochs < 0) fail("epochs must not be negative, not " + std::to_string(mode_epochs) + " (" + mode + ")");
     const std::string variant = oracle.for_mode(mode);
     check_either("oracle", variant, "direct", "scan");
     if (mirror.for_mode(mode) && variant != "direct")
       fail("mirror needs the direct oracle (the scan oracle's search turns are one-sided), " + mode + " has " +
            quoted(variant));
   }
+  if (eval_episodes < 1) fail("eval_episodes must be at least 1");
+  if (curve_eval_episodes < 0) fail("curve_eval_episodes must not be negative");
+  if (seed >= (uint64_t{1} << 32)) fail("seed must be below 2^32");
   check_either("actions", actions, "greedy", "sample");
   check_either("learner_actions", learner_actions, "greedy", "sample");
   if (batch < 1) fail("batch must be at least 1");

@@ -309,7 +309,12 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_EQ(cell_options(ep, "dagger", "ga", "hard", "run", 1, false).epochs, 4);
   EXPECT_EQ(ExperimentConfig::from_json({{"epochs", 3}}).epochs.for_mode("hard"), 3);
   episodes["epochs"] = {{"easy", 15}, {"hard", -1}};
-  EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument);
+  try {  // the error names the mode whose value is wrong
+    ExperimentConfig::from_json(episodes);
+    ADD_FAILURE() << "epochs -1 for hard was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("epochs must not be negative, not -1 (hard)"), std::string::npos) << e.what();
+  }
   episodes["epochs"] = {{"easy", 15}};
   EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument);
   episodes.erase("epochs");
