@@ -120,7 +120,7 @@ std::vector<typename Conv2d<T>::Scratch>& Conv2d<T>::scratch(int workers, bool b
     if (backward) {
       s.dcol.resize(col);
       s.grad.resize(shape_.out_size());
-      s.dweight.resize(packed_.size());
+      s.dweight_row.resize(shape_.patch());
     }
   }
   return scratch_;
@@ -180,14 +180,14 @@ void Conv2d<T>::backward_sample(const T* in, const T* out, const T* dout, T* din
   std::fill(dbias, dbias + Co, T(0));
   for (int p = 0; p < P; ++p)
     for (int co = 0; co < Co; ++co) dbias[co] += g[static_cast<size_t>(p) * Co + co];
-  std::fill(dweight, dweight + packed_.size(), T(0));
   for (const Block& blk : blocks(0, P)) {
     const int rows = blk.p1 - blk.p0, width = (blk.kh1 - blk.kh0) * run;
     const T* gq = g + static_cast<size_t>(blk.p0) * Co;
     const size_t k0 = static_cast<size_t>(blk.kh0) * run;  // first patch column of this block
     gather(in, s.col.data(), blk);
-    // dWp^T [Co, K] += g^T col (this orientation runs faster than col^T g for these shapes).
-    gemm(true, false, Co, width, rows, gq, Co, s.col.data(), width, dweight + k0, shape_.patch(), true);
+    // dWp^T [Co, K] += g^T col (this orientation runs faster than col^T g for these shapes);
+    // the first tile of positions writes its columns, so dweight needs no clearing first.
+    gemm(true, false, Co, width, rows, gq, Co, s.col.data(), width, dweight + k0, shape_.patch(), blk.p0 > 0);
     if (din) {
       gemm(false, true, rows, width, Co, gq, Co, packed_.data() + k0 * Co, Co, s.dcol.data(), width, false);  // dcol = g Wp^T
       scatter_add(s.dcol.data(), din, blk);
@@ -220,22 +220,23 @@ void Conv2d<T>::backward(const T* in, const T* out, const T* dout, T* din, int b
       for (int b = 0; b < batch; ++b) one(b, sc[t]);
     }
   }
-  // Sum over samples (in order) per element, then unpack dWp^T [Co, (kh, kw, c)] into
-  // PyTorch's [Co, C, k, k].
+  // Per output channel (in parallel): sum the samples' rows in sample order and unpack
+  // dWp^T [Co, (kh, kw, c)] into PyTorch's [Co, C, k, k].
   const int C = shape_.in_channels, k = shape_.kernel, K = shape_.patch();
-  T* total = sc[0].dweight.data();
 #pragma omp parallel for schedule(static) num_threads(workers) if (workers > 1 && nw * batch > (1u << 16))
-  for (long e = 0; e < static_cast<long>(nw); ++e) {
-    T sum = sample_dweight_[e];
-    for (int b = 1; b < batch; ++b) sum += sample_dweight_[b * nw + e];
-    total[e] = sum;
-  }
   for (int co = 0; co < Co; ++co) {
-    for (int b = 0; b < batch; ++b) bias.grad[co] += sample_dbias_[static_cast<size_t>(b) * Co + co];
+    T* sum = sc[omp_get_thread_num()].dweight_row.data();
+    const T* first = sample_dweight_.data() + static_cast<size_t>(co) * K;
+    std::copy(first, first + K, sum);
+    for (int b = 1; b < batch; ++b) {
+      const T* row = first + b * nw;
+      for (int i = 0; i < K; ++i) sum[i] += row[i];
+    }
+    T* out = weight.grad.data() + static_cast<size_t>(co) * K;
     for (int c = 0; c < C; ++c)
       for (int kh = 0; kh < k; ++kh)
-        for (int kw = 0; kw < k; ++kw)
-          weight.grad[((static_cast<size_t>(co) * C + c) * k + kh) * k + kw] += total[static_cast<size_t>(co) * K + (kh * k + kw) * C + c];
+        for (int kw = 0; kw < k; ++kw) out[(c * k + kh) * k + kw] += sum[(kh * k + kw) * C + c];
+    for (int b = 0; b < batch; ++b) bias.grad[co] += sample_dbias_[static_cast<size_t>(b) * Co + co];
   }
 }
 

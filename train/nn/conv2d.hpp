@@ -5,9 +5,10 @@
 // col is never built whole: it is gathered in cache-sized blocks (a tile of positions, and for
 // wide kernel rows one kernel row at a time) and each block's GEMM accumulates into out.
 // The weight is kept in PyTorch's layout [Co, C, k, k] (state_dict "convN.weight") and packed
-// into Wp before each forward. Samples are split across threads in fixed contiguous blocks;
-// each thread's GEMMs run single-threaded on its own (cache-resident) im2col buffer, and the
-// weight gradients are reduced in thread order, so results are deterministic per thread count.
+// into Wp before each forward. Samples go to whichever thread is free; each thread's GEMMs run
+// single-threaded on its own (cache-resident) im2col buffer. Each sample's weight gradient is
+// kept apart and the samples are summed in order, so results depend on neither the schedule
+// nor the thread count.
 #include <string>
 #include <vector>
 
@@ -53,7 +54,7 @@ class Conv2d {
 
  private:
   struct Scratch {
-    std::vector<T> col, dcol, grad, dweight;  // dweight: the summed [Co, K] (thread 0's)
+    std::vector<T> col, dcol, grad, dweight_row;  // dweight_row: one channel's summed [K]
   };
   void pack_weight();
   // A block of the im2col matrix: positions p0..p1, kernel rows kh0..kh1 (all kw, c).
