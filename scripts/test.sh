@@ -2,6 +2,9 @@
 # The whole test suite: installs what is missing, builds, runs every GoogleTest case by CTest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# PyTorch (Debian's python3-torch) is the outside reference the NnTorch and checkpoint tests
+# compare against; without it they would only skip.
+bash scripts/install-deps.sh python3-torch
 bash scripts/build.sh "$@"
 build=${RAYGATE_BUILD_DIR:-build}
 # Passive OpenMP waits: suites run side by side, and spinning workers starve each other.
