@@ -371,49 +371,66 @@ TEST(NnLayers, EmbeddingRejectsUnknownToken) {
   }
 }
 
-TEST(NnLayers, GRUBackpropThroughTime) {
-  const int L = 4, In = 3, H = 5;
+// Sequences one after another (rows of x and of the states), each from h0 = 0.
+void check_gru(const std::vector<int>& lengths) {
+  const int In = 3, H = 5;
+  int N = 0;
+  for (int L : lengths) N += L;
   Random rng(20);
   const double bound = 1 / std::sqrt(double(H));
-  Arrays inputs{random_vector(L * In, rng), random_vector(3 * H * In, rng, -bound, bound),
+  Arrays inputs{random_vector(N * In, rng), random_vector(3 * H * In, rng, -bound, bound),
                 random_vector(3 * H * H, rng, -bound, bound), random_vector(3 * H, rng, -bound, bound),
                 random_vector(3 * H, rng, -bound, bound)};
-  // PyTorch's nn.GRU equations, written out independently.
+  // PyTorch's nn.GRU equations, written out independently, one sequence at a time.
   auto reference = [=](const auto& in) {
     using S = typename std::decay_t<decltype(in)>::value_type::value_type;
     using std::tanh;
     const auto &x = in[0], &wih = in[1], &whh = in[2], &bih = in[3], &bhh = in[4];
-    std::vector<S> h(H, S(0)), all;
-    for (int t = 0; t < L; ++t) {
-      std::vector<S> gi(3 * H), gh(3 * H), next(H);
-      for (int g = 0; g < 3 * H; ++g) {
-        gi[g] = bih[g];
-        gh[g] = bhh[g];
-        for (int i = 0; i < In; ++i) gi[g] += wih[g * In + i] * x[t * In + i];
-        for (int j = 0; j < H; ++j) gh[g] += whh[g * H + j] * h[j];
+    std::vector<S> all;
+    int row = 0;
+    for (int L : lengths) {
+      std::vector<S> h(H, S(0));
+      for (int t = 0; t < L; ++t, ++row) {
+        std::vector<S> gi(3 * H), gh(3 * H), next(H);
+        for (int g = 0; g < 3 * H; ++g) {
+          gi[g] = bih[g];
+          gh[g] = bhh[g];
+          for (int i = 0; i < In; ++i) gi[g] += wih[g * In + i] * x[row * In + i];
+          for (int j = 0; j < H; ++j) gh[g] += whh[g * H + j] * h[j];
+        }
+        for (int j = 0; j < H; ++j) {
+          const S r = sigmoid_ref(gi[j] + gh[j]);
+          const S z = sigmoid_ref(gi[H + j] + gh[H + j]);
+          const S n = tanh(gi[2 * H + j] + r * gh[2 * H + j]);
+          next[j] = (S(1) - z) * n + z * h[j];
+        }
+        h = next;
+        all.insert(all.end(), h.begin(), h.end());
       }
-      for (int j = 0; j < H; ++j) {
-        const S r = sigmoid_ref(gi[j] + gh[j]);
-        const S z = sigmoid_ref(gi[H + j] + gh[H + j]);
-        const S n = tanh(gi[2 * H + j] + r * gh[2 * H + j]);
-        next[j] = (S(1) - z) * n + z * h[j];
-      }
-      h = next;
-      all.insert(all.end(), h.begin(), h.end());
     }
-    return all;  // every step's state [L, H]
+    return all;  // every step's state [N, H]
   };
   LayerRun run = [=](const Arrays& in, const std::vector<double>& dout, Arrays& grads) {
     GRU<double> gru("gru", In, H);
     gru.weight_ih.value = in[1], gru.weight_hh.value = in[2], gru.bias_ih.value = in[3], gru.bias_hh.value = in[4];
     gru.weight_ih.grad = grads[1], gru.weight_hh.grad = grads[2], gru.bias_ih.grad = grads[3], gru.bias_hh.grad = grads[4];
-    std::vector<double> h(L * H), cache(gru.cache_size(L));
-    gru.forward(in[0].data(), L, h.data(), cache.data());
-    gru.backward(in[0].data(), L, h.data(), cache.data(), dout.data(), grads[0].data());
+    std::vector<double> h(N * H), cache(gru.cache_size(N));
+    gru.forward(in[0].data(), lengths, h.data(), cache.data());
+    gru.backward(in[0].data(), lengths, h.data(), cache.data(), dout.data(), grads[0].data());
     grads[1] = gru.weight_ih.grad, grads[2] = gru.weight_hh.grad, grads[3] = gru.bias_ih.grad, grads[4] = gru.bias_hh.grad;
     return h;
   };
   check_layer("gru", inputs, reference, run);
+}
+
+TEST(NnLayers, GRUBackpropThroughTime) { check_gru({4}); }
+// Unsorted lengths with ties: the sequences advance in step, the shorter ones stopping early.
+TEST(NnLayers, GRUSequencesOfDifferentLengthsAtOnce) { check_gru({2, 4, 1, 4, 3}); }
+
+TEST(NnLayers, GRURejectsAnEmptySequence) {
+  GRU<double> gru("gru", 3, 5);
+  std::vector<double> x(6), h(10), cache(gru.cache_size(2));
+  EXPECT_THROW(gru.forward(x.data(), {2, 0}, h.data(), cache.data()), std::runtime_error);
 }
 
 TEST(NnLayers, GRUNamesFollowPyTorch) {

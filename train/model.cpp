@@ -222,7 +222,7 @@ void Network<T>::reserve(int batch) {
 
 template <class T>
 void Network<T>::encode_instructions(const std::vector<std::vector<int>>& instructions) {
-  // Only a few distinct instructions (70 in all) appear in a batch: run the GRU once for each.
+  // Only a few distinct instructions (70 in all) appear in a batch: encode each once.
   std::map<std::vector<int>, int> index;
   distinct_.clear();
   sample_instruction_.resize(instructions.size());
@@ -232,20 +232,24 @@ void Network<T>::encode_instructions(const std::vector<std::vector<int>>& instru
     if (fresh) distinct_.push_back(instructions[b]);
     sample_instruction_[b] = it->second;
   }
-  const size_t D = distinct_.size();
-  words_.resize(D), states_.resize(D), caches_.resize(D);
-  const int E = config_.embedding, H = config_.hidden;
-  for (size_t d = 0; d < D; ++d) {
-    const int L = static_cast<int>(distinct_[d].size());
-    words_[d].resize(static_cast<size_t>(L) * E);
-    states_[d].resize(static_cast<size_t>(L) * H);
-    caches_[d].resize(gru_.cache_size(L));
-    embedding_.forward(distinct_[d].data(), L, words_[d].data());
-    gru_.forward(words_[d].data(), L, states_[d].data(), caches_[d].data());
+  // All distinct instructions through the GRU at once, their words one after another.
+  tokens_.clear();
+  lengths_.clear();
+  last_.clear();
+  for (const auto& words : distinct_) {
+    tokens_.insert(tokens_.end(), words.begin(), words.end());
+    lengths_.push_back(static_cast<int>(words.size()));
+    last_.push_back(static_cast<int>(tokens_.size()) - 1);
   }
+  const int N = static_cast<int>(tokens_.size()), E = config_.embedding, H = config_.hidden;
+  words_.resize(static_cast<size_t>(N) * E);
+  states_.resize(static_cast<size_t>(N) * H);
+  caches_.resize(gru_.cache_size(N));
+  embedding_.forward(tokens_.data(), N, words_.data());
+  gru_.forward(words_.data(), lengths_, states_.data(), caches_.data());
   for (size_t b = 0; b < instructions.size(); ++b) {
-    const auto& s = states_[sample_instruction_[b]];
-    std::copy(s.end() - H, s.end(), instruction_.begin() + b * H);  // the last state
+    const auto s = states_.begin() + static_cast<size_t>(last_[sample_instruction_[b]]) * H;
+    std::copy(s, s + H, instruction_.begin() + b * H);  // the last state
   }
 }
 
@@ -370,19 +374,17 @@ void Network<T>::backward_logits(const T* d_logits) {
   conv2_.backward(a1_.data(), a2_.data(), d_a2_.data(), d_a1_.data(), B);
   conv1_.backward(input_, a1_.data(), d_a1_.data(), nullptr, B);  // no gradient for the frames
 
-  // Gather the instruction gradients per distinct instruction (sample order), then BPTT.
-  const int E = config_.embedding, H = config_.hidden;
-  for (size_t d = 0; d < distinct_.size(); ++d) {
-    const int L = static_cast<int>(distinct_[d].size());
-    d_states_.assign(static_cast<size_t>(L) * H, T(0));
-    T* last = d_states_.data() + static_cast<size_t>(L - 1) * H;
-    for (int b = 0; b < B; ++b)
-      if (sample_instruction_[b] == static_cast<int>(d))
-        for (int j = 0; j < H; ++j) last[j] += d_instruction_[static_cast<size_t>(b) * H + j];
-    d_words_.assign(static_cast<size_t>(L) * E, T(0));
-    gru_.backward(words_[d].data(), L, states_[d].data(), caches_[d].data(), d_states_.data(), d_words_.data());
-    embedding_.backward(distinct_[d].data(), L, d_words_.data());
+  // The instruction gradients onto each distinct instruction's last state (in sample order),
+  // then BPTT for all of them at once.
+  const int N = static_cast<int>(tokens_.size()), E = config_.embedding, H = config_.hidden;
+  d_states_.assign(static_cast<size_t>(N) * H, T(0));
+  for (int b = 0; b < B; ++b) {
+    T* last = d_states_.data() + static_cast<size_t>(last_[sample_instruction_[b]]) * H;
+    for (int j = 0; j < H; ++j) last[j] += d_instruction_[static_cast<size_t>(b) * H + j];
   }
+  d_words_.assign(static_cast<size_t>(N) * E, T(0));
+  gru_.backward(words_.data(), lengths_, states_.data(), caches_.data(), d_states_.data(), d_words_.data());
+  embedding_.backward(tokens_.data(), N, d_words_.data());
 }
 
 template class Network<float>;

@@ -126,7 +126,8 @@ class Network {
   // Distinct instructions of the batch: the GRU runs once for each.
   std::vector<std::vector<int>> distinct_;
   std::vector<int> sample_instruction_;  // [B] -> index into distinct_
-  std::vector<std::vector<T>> words_, states_, caches_;  // per distinct: [L,E], [L,H], [L,4H]
+  std::vector<int> tokens_, lengths_, last_;  // distinct ones' words one after another; lengths; last rows
+  std::vector<T> words_, states_, caches_;    // those rows' [N,E], [N,H], [N,4H]
   // Gradients of the activations (same shapes as above).
   std::vector<T> d_a1_, d_a2_, d_a3_, d_features_, d_head_, d_gates_, d_attention_logits_, d_joined_, d_hidden_,
       d_logits_, d_probabilities_, d_instruction_, d_states_, d_words_;
