@@ -10,6 +10,7 @@
 
 #include "dataset/error_text.hpp"
 #include "generator/random.hpp"
+#include "train/nn/chunks.hpp"
 #include "train/nn/concat.hpp"
 #include "train/nn/flatten.hpp"
 #include "train/nn/gated_attention.hpp"
@@ -194,7 +195,11 @@ const T* Network<T>::attention() const {
 
 template <class T>
 void Network<T>::zero_grad() {
-  for (auto* p : parameters()) p->zero_grad();
+  // ~20 MB of gradients (fc's weight most of it): cleared on all threads.
+  const auto p = parameters();
+  nn::for_each_chunk(p, [&](size_t i, long start, long len) {
+    std::fill_n(p[i]->grad.data() + start, len, T(0));
+  });
 }
 
 template <class T>

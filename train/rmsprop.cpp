@@ -6,6 +6,8 @@
 
 #include <Eigen/Core>
 
+#include "train/nn/chunks.hpp"
+
 namespace raygate::train {
 
 void RMSPropOptions::validate() const {
@@ -54,17 +56,8 @@ void RMSProp<T>::step() {
   using Map = Eigen::Map<Array>;
   const T alpha = T(options_.alpha), rest = T(1 - options_.alpha), eps = T(options_.eps), lr = T(options_.lr);
   const T wd = T(options_.weight_decay), mom = T(options_.momentum);
-  // Every parameter cut into chunks, all chunks shared out in one parallel loop (one fork and
-  // join per step). Elementwise, so any split gives the same numbers.
-  constexpr long chunk = 1 << 14;
-  std::vector<std::pair<size_t, long>> work;  // (parameter, first element)
-  for (size_t i = 0; i < parameters_.size(); ++i)
-    for (long start = 0; start < static_cast<long>(parameters_[i]->size()); start += chunk) work.emplace_back(i, start);
-#pragma omp parallel for schedule(static)
-  for (long w = 0; w < static_cast<long>(work.size()); ++w) {
-    const auto [i, start] = work[w];
+  nn::for_each_chunk(parameters_, [&](size_t i, long start, long len) {
     nn::Parameter<T>& p = *parameters_[i];
-    const long len = std::min(chunk, static_cast<long>(p.size()) - start);
     Map param(p.value.data() + start, len);
     Array g = Map(p.grad.data() + start, len);
     if (wd != T(0)) g += wd * param;
@@ -85,7 +78,7 @@ void RMSProp<T>::step() {
     } else {
       param -= lr * (g / avg);
     }
-  }
+  });
   ++steps_;
 }
 
