@@ -9,6 +9,7 @@
 
 #include "app/command.hpp"
 #include "dataset/error_text.hpp"
+#include "train/nn/allocator.hpp"
 
 namespace raygate::app {
 namespace {
@@ -73,6 +74,7 @@ int main(int argc, char** argv) {
   // closed explicitly before exit, so the teardown has nothing else to do. Must come
   // before any HDF5 call.
   H5dont_atexit();
+  raygate::train::nn::keep_freed_memory();
   CLI::App root{"raygate: oracle demonstrations, imitation learning and evaluation for "
                 "language-grounded navigation (Chaplot et al., AAAI 2018) in a raycaster world"};
   root.set_version_flag("--version", std::string("raygate ") + RAYGATE_VERSION);
