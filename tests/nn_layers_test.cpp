@@ -89,7 +89,7 @@ S sigmoid_ref(const S& x) {
 }
 
 // Conv2d, channels-last, PyTorch weight layout [Co, C, k, k], no padding.
-void check_conv(int batch, int C, int H, int W, int Co, int k, int s, bool relu, int threads_used, int blocking = 0) {
+void check_conv(int batch, int C, int H, int W, int Co, int k, int s, bool relu, int threads_used, int tile = 0) {
   const Conv2dShape shape{C, Co, k, s, H, W};
   Random rng(7);
   Arrays inputs{random_vector(batch * shape.in_size(), rng), random_vector(shape.weight_size(), rng, -0.5, 0.5),
@@ -115,7 +115,7 @@ void check_conv(int batch, int C, int H, int W, int Co, int k, int s, bool relu,
   LayerRun run = [=](const Arrays& in, const std::vector<double>& dout, Arrays& grads) {
     set_threads(threads_used);
     Conv2d<double> conv("conv", shape, relu);
-    if (blocking) conv.set_blocking(blocking > 0, std::abs(blocking));  // > 0: by kernel row
+    if (tile) conv.set_tile(tile);
     conv.weight.value = in[1];
     conv.bias.value = in[2];
     conv.weight.grad = grads[1];
@@ -133,10 +133,13 @@ void check_conv(int batch, int C, int H, int W, int Co, int k, int s, bool relu,
 TEST(NnLayers, Conv2dStridedWithReLU) { check_conv(3, 3, 9, 11, 4, 3, 2, true, 2); }
 TEST(NnLayers, Conv2dPaperKernelNoReLU) { check_conv(2, 2, 12, 12, 3, 8, 4, false, 2); }
 TEST(NnLayers, Conv2dOneThread) { check_conv(2, 3, 8, 7, 5, 4, 2, true, 1); }
+TEST(NnLayers, Conv2dStrideOne) { check_conv(2, 2, 6, 7, 3, 3, 1, true, 2); }
+// Kernel 5 at stride 2 is padded to 6 (3 x 3 blocks); the image is not a whole number of blocks.
+TEST(NnLayers, Conv2dStrideNotDividingTheKernel) { check_conv(2, 2, 12, 13, 3, 5, 2, true, 2); }
+TEST(NnLayers, Conv2dStrideThreeOnARaggedImage) { check_conv(2, 3, 14, 16, 4, 6, 3, false, 1); }
 TEST(NnLayers, Conv2dBatchSmallerThanThreadsSplitsPositions) { check_conv(1, 4, 10, 10, 3, 4, 2, true, 2); }
-TEST(NnLayers, Conv2dByKernelRowInSmallTiles) { check_conv(3, 3, 11, 9, 4, 3, 2, true, 2, 4); }
-TEST(NnLayers, Conv2dWholePatchesInSmallTiles) { check_conv(2, 2, 12, 12, 3, 4, 2, true, 2, -3); }
-TEST(NnLayers, Conv2dSplitPositionsByKernelRow) { check_conv(1, 4, 10, 10, 3, 4, 2, false, 2, 2); }
+TEST(NnLayers, Conv2dInSmallTiles) { check_conv(3, 3, 11, 9, 4, 4, 2, true, 2, 5); }
+TEST(NnLayers, Conv2dSplitPositionsInSmallTiles) { check_conv(1, 4, 10, 10, 3, 4, 2, false, 2, 2); }
 
 TEST(NnLayers, Conv2dWithoutInputGradientStillAccumulatesWeights) {
   const Conv2dShape shape{2, 3, 3, 1, 5, 6};
@@ -464,10 +467,11 @@ TEST(NnLayers, Conv2dGradientsDoNotDependOnTheThreadCount) {
   EXPECT_EQ(grads[1], grads[3]);
 }
 
-TEST(NnLayers, Conv2dChoosesItsBlocking) {
-  EXPECT_FALSE(Conv2d<float>("conv1", {3, 128, 8, 4, 168, 300}, true).by_kernel_row());
-  EXPECT_TRUE(Conv2d<float>("conv2", {128, 64, 4, 2, 41, 74}, true).by_kernel_row());
-  EXPECT_TRUE(Conv2d<float>("conv3", {64, 64, 4, 2, 19, 36}, true).by_kernel_row());
+TEST(NnLayers, Conv2dTileKeepsAnOutputBlockInCache) {
+  EXPECT_EQ(Conv2d<float>("conv1", {3, 128, 8, 4, 168, 300}, true).tile(), 1008);  // 504 KB of outputs
+  EXPECT_EQ(Conv2d<float>("conv2", {128, 64, 4, 2, 41, 74}, true).tile(), 702);    // every position
+  Conv2d<float> c("c", {2, 3, 3, 1, 5, 6}, true);
+  EXPECT_THROW(c.set_tile(0), std::runtime_error);
 }
 
 TEST(NnLayers, FloatConvMatchesDouble) {

@@ -25,120 +25,114 @@ Conv2d<T>::Conv2d(const std::string& name, const Conv2dShape& shape, bool relu)
     : weight(name + ".weight", {shape.out_channels, shape.in_channels, shape.kernel, shape.kernel}),
       bias(name + ".bias", {shape.out_channels}),
       shape_(shape),
-      relu_(relu),
-      packed_(static_cast<size_t>(shape.patch()) * shape.out_channels) {
+      relu_(relu) {
   shape.validate(name);
-  // Wide kernel rows (k*C >= 256, conv2 and conv3) are gathered one kernel row at a time: the
-  // GEMMs keep a deep inner dimension and each packs only that row's slice of the weight.
-  // Narrow ones (conv1: 8*3) gather whole patches. Either way a tile of positions whose
-  // patches take about 1 MB, in whole GEMM row blocks, so the buffers stay in cache.
-  const bool by_row = shape.kernel * shape.in_channels >= 256;
-  const int width = by_row ? shape.kernel * shape.in_channels : shape.patch();
-  constexpr size_t kTileBytes = 1 << 20;
-  const int rows = static_cast<int>(kTileBytes / (sizeof(T) * width));
-  set_blocking(by_row, std::max(48, rows / 48 * 48));
+  q_ = (shape.kernel + shape.stride - 1) / shape.stride;
+  blocks_high_ = shape.out_height() + q_ - 1;
+  blocks_wide_ = shape.out_width() + q_ - 1;
+  packed_.assign(static_cast<size_t>(padded_patch()) * shape.out_channels, T(0));
+  // A block's output rows take about 512 KB, so they stay in cache across the q GEMMs.
+  constexpr size_t kTileBytes = 512 << 10;
+  set_tile(std::max(48, static_cast<int>(kTileBytes / (sizeof(T) * shape.out_channels)) / 48 * 48));
 }
 
+template <class T>
+void Conv2d<T>::set_tile(int rows) {
+  if (rows < 1) throw std::runtime_error("conv tile must be at least one position");
+  tile_ = std::min(rows, padded_rows());
+}
+
+// Wp row (a, b, py, px, c) holds weight [co, c, a*s + py, b*s + px]; taps past the kernel
+// (when s does not divide k) stay zero.
 template <class T>
 void Conv2d<T>::pack_weight() {
-  const int C = shape_.in_channels, Co = shape_.out_channels, k = shape_.kernel;
-  for (int co = 0; co < Co; ++co)
-    for (int c = 0; c < C; ++c)
-      for (int kh = 0; kh < k; ++kh)
-        for (int kw = 0; kw < k; ++kw)
-          packed_[(static_cast<size_t>((kh * k + kw) * C + c)) * Co + co] = weight.value[((static_cast<size_t>(co) * C + c) * k + kh) * k + kw];
+  const int C = shape_.in_channels, Co = shape_.out_channels, k = shape_.kernel, s = shape_.stride;
+  size_t row = 0;
+  for (int a = 0; a < q_; ++a)
+    for (int b = 0; b < q_; ++b)
+      for (int py = 0; py < s; ++py)
+        for (int px = 0; px < s; ++px) {
+          const int kh = a * s + py, kw = b * s + px;
+          for (int c = 0; c < C; ++c, ++row) {
+            if (kh >= k || kw >= k) continue;
+            T* dst = packed_.data() + row * Co;
+            for (int co = 0; co < Co; ++co) dst[co] = weight.value[((static_cast<size_t>(co) * C + c) * k + kh) * k + kw];
+          }
+        }
 }
 
-namespace {
-// One kernel row of a patch: conv1's 8 pixels x 3 channels get a fixed-size copy (two vector
-// moves); wide rows go to memmove.
+// blocks [(i*Wb + j), (py*s + px)*C + c] = in [i*s + py, j*s + px, c], zero past the image.
 template <class T>
-inline void copy_run(const T* src, T* dst, int run) {
-  if (run == 24) {
-    T tmp[24];
-    std::memcpy(tmp, src, sizeof tmp);
-    std::memcpy(dst, tmp, sizeof tmp);
-  } else {
-    std::memcpy(dst, src, sizeof(T) * run);
-  }
-}
-}  // namespace
-
-template <class T>
-void Conv2d<T>::gather(const T* in, T* col, const Block& b) const {
-  const int Wo = shape_.out_width(), W = shape_.in_width, C = shape_.in_channels;
-  const int s = shape_.stride, run = shape_.kernel * C, width = (b.kh1 - b.kh0) * run;
-  for (int p = b.p0; p < b.p1; ++p) {
-    const int oh = p / Wo, ow = p % Wo;
-    T* dst = col + static_cast<size_t>(p - b.p0) * width;
-    for (int kh = b.kh0; kh < b.kh1; ++kh) {
-      const T* src = in + (static_cast<size_t>(oh * s + kh) * W + ow * s) * C;
-      copy_run(src, dst + (kh - b.kh0) * run, run);
+void Conv2d<T>::to_blocks(const T* in, T* blocks) const {
+  const int H = shape_.in_height, W = shape_.in_width, C = shape_.in_channels, s = shape_.stride;
+  const int Cb = block_channels(), run = s * C;
+  for (int i = 0; i < blocks_high_; ++i)
+    for (int py = 0; py < s; ++py) {
+      const int y = i * s + py;
+      for (int j = 0; j < blocks_wide_; ++j) {
+        T* dst = blocks + (static_cast<size_t>(i) * blocks_wide_ + j) * Cb + py * run;
+        const int x = j * s, inside = y < H ? std::clamp(W - x, 0, s) * C : 0;
+        if (inside > 0) std::memcpy(dst, in + (static_cast<size_t>(y) * W + x) * C, sizeof(T) * inside);
+        if (inside < run) std::fill(dst + inside, dst + run, T(0));
+      }
     }
-  }
 }
 
 template <class T>
-void Conv2d<T>::scatter_add(const T* col, T* in, const Block& b) const {
-  const int Wo = shape_.out_width(), W = shape_.in_width, C = shape_.in_channels;
-  const int s = shape_.stride, run = shape_.kernel * C, width = (b.kh1 - b.kh0) * run;
-  for (int p = b.p0; p < b.p1; ++p) {
-    const int oh = p / Wo, ow = p % Wo;
-    const T* src = col + static_cast<size_t>(p - b.p0) * width;
-    for (int kh = b.kh0; kh < b.kh1; ++kh) {
-      T* dst = in + (static_cast<size_t>(oh * s + kh) * W + ow * s) * C;
-      const T* row = src + (kh - b.kh0) * run;
-      for (int i = 0; i < run; ++i) dst[i] += row[i];
+void Conv2d<T>::add_from_blocks(const T* dblocks, T* din) const {
+  const int H = shape_.in_height, W = shape_.in_width, C = shape_.in_channels, s = shape_.stride;
+  const int Cb = block_channels(), run = s * C;
+  for (int i = 0; i < blocks_high_; ++i)
+    for (int py = 0; py < s; ++py) {
+      const int y = i * s + py;
+      if (y >= H) continue;
+      for (int j = 0; j < blocks_wide_; ++j) {
+        const int x = j * s, inside = std::clamp(W - x, 0, s) * C;
+        const T* src = dblocks + (static_cast<size_t>(i) * blocks_wide_ + j) * Cb + py * run;
+        T* dst = din + (static_cast<size_t>(y) * W + x) * C;
+        for (int e = 0; e < inside; ++e) dst[e] += src[e];
+      }
     }
-  }
-}
-
-template <class T>
-void Conv2d<T>::set_blocking(bool by_kernel_row, int tile) {
-  if (tile < 1) throw std::runtime_error("conv tile must be at least one position");
-  by_kernel_row_ = by_kernel_row;
-  tile_ = std::min(tile, shape_.positions());
-}
-
-template <class T>
-std::vector<typename Conv2d<T>::Block> Conv2d<T>::blocks(int p0, int p1) const {
-  std::vector<Block> out;
-  const int k = shape_.kernel, step = by_kernel_row_ ? 1 : k;
-  for (int q0 = p0; q0 < p1; q0 += tile_)
-    for (int kh = 0; kh < k; kh += step) out.push_back({q0, std::min(p1, q0 + tile_), kh, kh + step});
-  return out;
 }
 
 template <class T>
 std::vector<typename Conv2d<T>::Scratch>& Conv2d<T>::scratch(int workers, bool backward) {
   if (static_cast<int>(scratch_.size()) < workers) scratch_.resize(workers);
-  const int width = by_kernel_row_ ? shape_.kernel * shape_.in_channels : shape_.patch();
-  const size_t col = static_cast<size_t>(tile_) * width;
+  const size_t nb = static_cast<size_t>(blocks_high_) * blocks_wide_ * block_channels();
+  const size_t rows = static_cast<size_t>(backward ? padded_rows() : tile_) * shape_.out_channels;
   for (int t = 0; t < workers; ++t) {
     Scratch& s = scratch_[t];
-    s.col.resize(col);
+    s.blocks.resize(nb);
+    s.acc.resize(static_cast<size_t>(tile_) * shape_.out_channels);
     if (backward) {
-      s.dcol.resize(col);
-      s.grad.resize(shape_.out_size());
-      s.dweight_row.resize(shape_.patch());
+      s.dblocks.resize(nb);
+      s.grad.resize(rows);
     }
   }
   return scratch_;
 }
 
-// Positions p0..p1 of one sample: out = bias, then out += gathered patches x Wp, block by block.
+// Padded output rows r0..r1 of one sample: acc = bias + sum over kernel rows a of the strided
+// view of `blocks` x Wp_a, then the real positions (ReLU'd) to out.
 template <class T>
-void Conv2d<T>::forward_rows(const T* in, T* out, Scratch& s, int p0, int p1) const {
-  const int Co = shape_.out_channels, run = shape_.kernel * shape_.in_channels;
-  const T* b = bias.value.data();
-  for (int p = p0; p < p1; ++p) std::copy(b, b + Co, out + static_cast<size_t>(p) * Co);
-  for (const Block& blk : blocks(p0, p1)) {
-    const int width = (blk.kh1 - blk.kh0) * run;
-    gather(in, s.col.data(), blk);
-    gemm(false, false, blk.p1 - blk.p0, Co, width, s.col.data(), width, packed_.data() + static_cast<size_t>(blk.kh0) * run * Co, Co,
-         out + static_cast<size_t>(blk.p0) * Co, Co, true);
+void Conv2d<T>::forward_rows(const T* blocks, T* out, Scratch& s, int r0, int r1) const {
+  const int Co = shape_.out_channels, Wo = shape_.out_width(), Cb = block_channels(), width = q_ * Cb;
+  for (int t0 = r0; t0 < r1; t0 += tile_) {
+    const int rows = std::min(tile_, r1 - t0);
+    T* acc = s.acc.data();
+    for (int r = 0; r < rows; ++r) std::copy(bias.value.begin(), bias.value.end(), acc + static_cast<size_t>(r) * Co);
+    for (int a = 0; a < q_; ++a)
+      gemm(false, false, rows, Co, width, blocks + (static_cast<size_t>(t0) + a * blocks_wide_) * Cb, Cb,
+           packed_.data() + static_cast<size_t>(a) * width * Co, Co, acc, Co, true);
+    for (int r = 0; r < rows; ++r) {
+      const int p = t0 + r, oh = p / blocks_wide_, ow = p % blocks_wide_;
+      if (ow >= Wo) continue;  // a block column past the last output
+      T* dst = out + (static_cast<size_t>(oh) * Wo + ow) * Co;
+      const T* src = acc + static_cast<size_t>(r) * Co;
+      if (relu_) ReLU::forward(src, dst, Co);
+      else std::copy(src, src + Co, dst);
+    }
   }
-  if (relu_) ReLU::forward(out + static_cast<size_t>(p0) * Co, out + static_cast<size_t>(p0) * Co, static_cast<size_t>(p1 - p0) * Co);
 }
 
 template <class T>
@@ -147,23 +141,27 @@ void Conv2d<T>::forward(const T* in, T* out, int batch) {
   const int workers = threads();
   auto& sc = scratch(workers, false);
   const size_t is = shape_.in_size(), os = shape_.out_size();
-  const int P = shape_.positions();
+  const int rows = padded_rows();
   if (batch >= workers) {  // whole samples per thread
 #pragma omp parallel num_threads(workers) if (workers > 1)
     {
-      const int t = omp_get_thread_num();
+      Scratch& s = sc[omp_get_thread_num()];
       // Samples are independent: hand them out as threads come free (a thread the OS
       // descheduled does not hold the others up).
 #pragma omp for schedule(dynamic, 1)
-      for (int b = 0; b < batch; ++b) forward_rows(in + b * is, out + b * os, sc[t], 0, P);
+      for (int b = 0; b < batch; ++b) {
+        to_blocks(in + b * is, s.blocks.data());
+        forward_rows(s.blocks.data(), out + b * os, s, 0, rows);
+      }
     }
-  } else {  // fewer samples than threads (small inference batches): split the positions
+  } else {  // fewer samples than threads (small inference batches): split the rows
     for (int b = 0; b < batch; ++b) {
+      to_blocks(in + b * is, sc[0].blocks.data());
 #pragma omp parallel num_threads(workers)
       {
         const int t = omp_get_thread_num();
-        const auto [p0, p1] = partition(P, omp_get_num_threads(), t);
-        forward_rows(in + b * is, out + b * os, sc[t], p0, p1);
+        const auto [r0, r1] = partition(rows, omp_get_num_threads(), t);
+        forward_rows(sc[0].blocks.data(), out + b * os, sc[t], r0, r1);
       }
     }
   }
@@ -172,35 +170,49 @@ void Conv2d<T>::forward(const T* in, T* out, int batch) {
 template <class T>
 void Conv2d<T>::backward_sample(const T* in, const T* out, const T* dout, T* din, Scratch& s, T* dweight,
                                 T* dbias) const {
-  const int P = shape_.positions(), Co = shape_.out_channels, run = shape_.kernel * shape_.in_channels;
-  const size_t n = shape_.out_size();
-  T* g = s.grad.data();  // dL/d(pre-activation) [P, Co]
-  if (relu_) ReLU::mask(out, dout, g, n);
-  else std::copy(dout, dout + n, g);
+  const int Co = shape_.out_channels, Wo = shape_.out_width(), Cb = block_channels(), width = q_ * Cb;
+  const int rows = padded_rows(), K = padded_patch();
+  T* g = s.grad.data();  // dL/d(pre-activation) on the padded rows, zero on the dropped ones
   std::fill(dbias, dbias + Co, T(0));
-  for (int p = 0; p < P; ++p)
-    for (int co = 0; co < Co; ++co) dbias[co] += g[static_cast<size_t>(p) * Co + co];
-  for (const Block& blk : blocks(0, P)) {
-    const int rows = blk.p1 - blk.p0, width = (blk.kh1 - blk.kh0) * run;
-    const T* gq = g + static_cast<size_t>(blk.p0) * Co;
-    const size_t k0 = static_cast<size_t>(blk.kh0) * run;  // first patch column of this block
-    gather(in, s.col.data(), blk);
-    // dWp^T [Co, K] += g^T col (this orientation runs faster than col^T g for these shapes);
-    // the first tile of positions writes its columns, so dweight needs no clearing first.
-    gemm(true, false, Co, width, rows, gq, Co, s.col.data(), width, dweight + k0, shape_.patch(), blk.p0 > 0);
-    if (din) {
-      gemm(false, true, rows, width, Co, gq, Co, packed_.data() + k0 * Co, Co, s.dcol.data(), width, false);  // dcol = g Wp^T
-      scatter_add(s.dcol.data(), din, blk);
+  for (int p = 0; p < rows; ++p) {
+    T* gp = g + static_cast<size_t>(p) * Co;
+    const int oh = p / blocks_wide_, ow = p % blocks_wide_;
+    if (ow >= Wo) {
+      std::fill(gp, gp + Co, T(0));
+      continue;
+    }
+    const size_t o = (static_cast<size_t>(oh) * Wo + ow) * Co;
+    if (relu_) ReLU::mask(out + o, dout + o, gp, Co);
+    else std::copy(dout + o, dout + o + Co, gp);
+    for (int co = 0; co < Co; ++co) dbias[co] += gp[co];
+  }
+  to_blocks(in, s.blocks.data());
+  if (din) std::fill(s.dblocks.begin(), s.dblocks.end(), T(0));
+  for (int t0 = 0; t0 < rows; t0 += tile_) {
+    const int n = std::min(tile_, rows - t0);
+    const T* gt = g + static_cast<size_t>(t0) * Co;
+    for (int a = 0; a < q_; ++a) {
+      // The weight gradient of kernel row a, g^T view_a; the first tile writes, so dweight
+      // needs no clearing.
+      gemm(true, false, Co, width, n, gt, Co, s.blocks.data() + (static_cast<size_t>(t0) + a * blocks_wide_) * Cb, Cb,
+           dweight + static_cast<size_t>(a) * width, K, t0 > 0);  // dWp_a^T [Co, q*Cb] += g^T view_a
+      if (!din) continue;
+      // Each kernel tap (a, b) sends g Wp_ab^T to the block one row a and column b on: rows
+      // of the same block size, so the GEMM adds into dblocks in place.
+      for (int b = 0; b < q_; ++b)
+        gemm(false, true, n, Cb, Co, gt, Co, packed_.data() + static_cast<size_t>(a * q_ + b) * Cb * Co, Co,
+             s.dblocks.data() + (static_cast<size_t>(t0) + a * blocks_wide_ + b) * Cb, Cb, true);
     }
   }
+  if (din) add_from_blocks(s.dblocks.data(), din);
 }
 
 template <class T>
 void Conv2d<T>::backward(const T* in, const T* out, const T* dout, T* din, int batch) {
   const int workers = std::max(1, std::min(threads(), batch));
   auto& sc = scratch(workers, true);
-  const size_t is = shape_.in_size(), os = shape_.out_size(), nw = packed_.size();
-  const int Co = shape_.out_channels;
+  const int Co = shape_.out_channels, K = padded_patch();
+  const size_t is = shape_.in_size(), os = shape_.out_size(), nw = static_cast<size_t>(K) * Co;
   // Each sample's weight gradient has its own buffer and they are summed in sample order,
   // so samples can go to whichever thread is free and the result still does not depend on
   // the schedule (nor on the thread count).
@@ -220,22 +232,30 @@ void Conv2d<T>::backward(const T* in, const T* out, const T* dout, T* din, int b
       for (int b = 0; b < batch; ++b) one(b, sc[t]);
     }
   }
-  // Per output channel (in parallel): sum the samples' rows in sample order and unpack
-  // dWp^T [Co, (kh, kw, c)] into PyTorch's [Co, C, k, k].
-  const int C = shape_.in_channels, k = shape_.kernel, K = shape_.patch();
+  // Sum the samples in sample order, then unpack into PyTorch's [Co, C, k, k], dropping the
+  // padded taps.
+  const int C = shape_.in_channels, k = shape_.kernel, s = shape_.stride;
+  dweight_total_.resize(nw);
 #pragma omp parallel for schedule(static) num_threads(workers) if (workers > 1 && nw * batch > (1u << 16))
+  for (long e = 0; e < static_cast<long>(nw); ++e) {
+    T sum = sample_dweight_[e];
+    for (int b = 1; b < batch; ++b) sum += sample_dweight_[b * nw + e];
+    dweight_total_[e] = sum;
+  }
+  const T* total = dweight_total_.data();
+#pragma omp parallel for schedule(static) num_threads(workers) if (workers > 1 && nw > (1u << 16))
   for (int co = 0; co < Co; ++co) {
-    T* sum = sc[omp_get_thread_num()].dweight_row.data();
-    const T* first = sample_dweight_.data() + static_cast<size_t>(co) * K;
-    std::copy(first, first + K, sum);
-    for (int b = 1; b < batch; ++b) {
-      const T* row = first + b * nw;
-      for (int i = 0; i < K; ++i) sum[i] += row[i];
-    }
-    T* out = weight.grad.data() + static_cast<size_t>(co) * K;
-    for (int c = 0; c < C; ++c)
-      for (int kh = 0; kh < k; ++kh)
-        for (int kw = 0; kw < k; ++kw) out[(c * k + kh) * k + kw] += sum[(kh * k + kw) * C + c];
+    T* grad = weight.grad.data() + static_cast<size_t>(co) * C * k * k;
+    int i = 0;  // column of dWp^T: (a, b, py, px, c)
+    for (int a = 0; a < q_; ++a)
+      for (int b = 0; b < q_; ++b)
+        for (int py = 0; py < s; ++py)
+          for (int px = 0; px < s; ++px) {
+            const int kh = a * s + py, kw = b * s + px;
+            for (int c = 0; c < C; ++c, ++i)
+              if (kh < k && kw < k)
+                grad[(c * k + kh) * k + kw] += total[static_cast<size_t>(co) * K + i];
+          }
     for (int b = 0; b < batch; ++b) bias.grad[co] += sample_dbias_[static_cast<size_t>(b) * Co + co];
   }
 }

@@ -1,12 +1,15 @@
 #pragma once
-// Conv2d on channels-last (HWC) maps, no padding, as im2col + GEMM:
-//   in [B, H, W, C] -> col [P = Ho*Wo, K = k*k*C] (K in kh, kw, c order)
-//   out [B, Ho, Wo, Co] = col x Wp [K, Co] + bias, ReLU fused when asked.
-// col is never built whole: it is gathered in cache-sized blocks (a tile of positions, and for
-// wide kernel rows one kernel row at a time) and each block's GEMM accumulates into out.
-// The weight is kept in PyTorch's layout [Co, C, k, k] (state_dict "convN.weight") and packed
-// into Wp before each forward. Samples go to whichever thread is free; each thread's GEMMs run
-// single-threaded on its own (cache-resident) im2col buffer. Each sample's weight gradient is
+// Conv2d on channels-last (HWC) maps, no padding, as GEMMs over a space-to-depth view:
+// the input is regrouped into s x s blocks of pixels (s the stride), a map `blocks`
+// [Hb, Wb, s*s*C], and the kernel (zero-padded to q*s, q = ceil(k/s)) into q x q blocks.
+// The conv is then a stride-1 conv with a q x q kernel over `blocks`, and for one kernel row a,
+// the values every output position needs are q*s*s*C consecutive floats, one block row apart
+// per position: a strided matrix view the GEMM reads in place, with no im2col copy.
+//   out_padded [P' = (Ho-1)*Wb + Wo, Co] = sum over a of view_a [P', q*s*s*C] x Wp_a + bias
+// Positions run over a row of Wb blocks (Wb = Wo + q - 1); the last q - 1 of each row are
+// not outputs and are dropped. The weight is kept in PyTorch's layout [Co, C, k, k]
+// (state_dict "convN.weight") and packed into Wp before each forward. Samples go to whichever
+// thread is free; each thread's GEMMs run single-threaded. Each sample's weight gradient is
 // kept apart and the samples are summed in order, so results depend on neither the schedule
 // nor the thread count.
 #include <string>
@@ -36,11 +39,10 @@ class Conv2d {
   Conv2d(const std::string& name, const Conv2dShape& shape, bool relu);
 
   const Conv2dShape& shape() const { return shape_; }
-  // How col is gathered: by kernel row or whole patches, `tile` output positions per block
-  // (the default is chosen from the shape; tests force the other paths).
-  void set_blocking(bool by_kernel_row, int tile);
+  // Output positions (padded rows) per GEMM block; the default keeps a block's output in
+  // cache. Tests force small tiles.
+  void set_tile(int rows);
   int tile() const { return tile_; }
-  bool by_kernel_row() const { return by_kernel_row_; }
   bool relu() const { return relu_; }
   Parameter<T> weight;  // [Co, C, k, k]
   Parameter<T> bias;    // [Co]
@@ -54,28 +56,29 @@ class Conv2d {
 
  private:
   struct Scratch {
-    std::vector<T> col, dcol, grad, dweight_row;  // dweight_row: one channel's summed [K]
+    std::vector<T> blocks, dblocks;  // [Hb*Wb, s*s*C]: the input regrouped, its gradient
+    std::vector<T> acc, grad;        // [P', Co]: output rows being summed, dL/d(pre-activation)
   };
+  int padded_rows() const { return (shape_.out_height() - 1) * blocks_wide_ + shape_.out_width(); }
+  int block_channels() const { return shape_.stride * shape_.stride * shape_.in_channels; }
+  int padded_patch() const { return q_ * q_ * block_channels(); }  // K'
   void pack_weight();
-  // A block of the im2col matrix: positions p0..p1, kernel rows kh0..kh1 (all kw, c).
-  struct Block {
-    int p0, p1, kh0, kh1;
-  };
-  std::vector<Block> blocks(int p0, int p1) const;
-  void gather(const T* in, T* col, const Block& b) const;        // in -> col [p1-p0, (kh1-kh0)*k*C]
-  void scatter_add(const T* col, T* in, const Block& b) const;   // in += col, the reverse
-  void forward_rows(const T* in, T* out, Scratch& s, int p0, int p1) const;  // positions p0..p1
+  void to_blocks(const T* in, T* blocks) const;           // in [H, W, C] -> blocks
+  void add_from_blocks(const T* dblocks, T* din) const;   // din += the reverse regrouping
+  void forward_rows(const T* blocks, T* out, Scratch& s, int r0, int r1) const;  // padded rows r0..r1
   // One sample's backward; its weight and bias gradients go to (overwrite) dweight, dbias.
   void backward_sample(const T* in, const T* out, const T* dout, T* din, Scratch& s, T* dweight, T* dbias) const;
   std::vector<Scratch>& scratch(int workers, bool backward);
 
   Conv2dShape shape_;
   bool relu_;
-  int tile_ = 1;               // output positions per im2col block
-  bool by_kernel_row_ = false;  // blocks of one kernel row (wide rows) or of whole patches
-  std::vector<T> packed_;  // Wp [K, Co]
+  int q_ = 1;             // kernel in blocks: ceil(k / s)
+  int blocks_high_ = 1, blocks_wide_ = 1;  // Hb = Ho + q - 1, Wb = Wo + q - 1
+  int tile_ = 1;          // padded output rows per GEMM block
+  std::vector<T> packed_;  // Wp [K', Co], rows (a, b, py, px, c) for kh = a*s + py, kw = b*s + px
   std::vector<Scratch> scratch_;
-  std::vector<T> sample_dweight_, sample_dbias_;  // per sample: [B, Co, K], [B, Co]
+  std::vector<T> sample_dweight_, sample_dbias_;  // per sample: dWp^T [B, Co, K'], [B, Co]
+  std::vector<T> dweight_total_;                  // dWp^T summed over the samples
 };
 
 }  // namespace raygate::train::nn
