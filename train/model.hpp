@@ -123,7 +123,7 @@ class Network {
   std::vector<T> joined_;        // fc input: head_, then previous_ when present
   std::vector<T> hidden_, logits_, probabilities_;   // [B,512], [B,3], [B,3]
   std::vector<T> instruction_;   // [B, hidden]
-  // Distinct instructions of the batch: the GRU runs once for each.
+  // Distinct instructions of the batch: the GRU encodes each once, all of them in step.
   std::vector<std::vector<int>> distinct_;
   std::vector<int> sample_instruction_;  // [B] -> index into distinct_
   std::vector<int> tokens_, lengths_, last_;  // distinct ones' words one after another; lengths; last rows
