@@ -192,13 +192,13 @@ void Conv2d<T>::backward_sample(const T* in, const T* out, const T* dout, T* din
     const int n = std::min(tile_, rows - t0);
     const T* gt = g + static_cast<size_t>(t0) * Co;
     for (int a = 0; a < q_; ++a) {
-      // The weight gradient of kernel row a, g^T view_a; the first tile writes, so dweight
-      // needs no clearing.
+      // Kernel row a's weight gradient, dWp_a^T [Co, q*Cb] += g^T view_a; the first tile
+      // writes, so dweight needs no clearing.
       gemm(true, false, Co, width, n, gt, Co, s.blocks.data() + (static_cast<size_t>(t0) + a * blocks_wide_) * Cb, Cb,
-           dweight + static_cast<size_t>(a) * width, K, t0 > 0);  // dWp_a^T [Co, q*Cb] += g^T view_a
+           dweight + static_cast<size_t>(a) * width, K, t0 > 0);
       if (!din) continue;
-      // Each kernel tap (a, b) sends g Wp_ab^T to the block one row a and column b on: rows
-      // of the same block size, so the GEMM adds into dblocks in place.
+      // Kernel tap (a, b) sends g Wp_ab^T to the blocks a rows down and b columns across: one
+      // block per row, so the GEMM adds into dblocks in place.
       for (int b = 0; b < q_; ++b)
         gemm(false, true, n, Cb, Co, gt, Co, packed_.data() + static_cast<size_t>(a * q_ + b) * Cb * Co, Co,
              s.dblocks.data() + (static_cast<size_t>(t0) + a * blocks_wide_ + b) * Cb, Cb, true);
