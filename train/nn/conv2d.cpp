@@ -61,52 +61,53 @@ void Conv2d<T>::pack_weight() {
         }
 }
 
-// blocks [(i*Wb + j), (py*s + px)*C + c] = in [i*s + py, j*s + px, c], zero past the image.
+// The regrouping, run by run: block (i, j) holds, for each py, the s*C floats of image row
+// i*s + py from column j*s on. fn(block offset, image offset, floats inside the image: s*C,
+// fewer at the right edge, 0 past the bottom or right).
 template <class T>
-void Conv2d<T>::to_blocks(const T* in, T* blocks) const {
+template <class Fn>
+void Conv2d<T>::for_each_run(Fn fn) const {
   const int H = shape_.in_height, W = shape_.in_width, C = shape_.in_channels, s = shape_.stride;
-  const int Cb = block_channels(), run = s * C;
+  const int Cb = block_channels();
   for (int i = 0; i < blocks_high_; ++i)
     for (int py = 0; py < s; ++py) {
       const int y = i * s + py;
       for (int j = 0; j < blocks_wide_; ++j) {
-        T* dst = blocks + (static_cast<size_t>(i) * blocks_wide_ + j) * Cb + py * run;
         const int x = j * s, inside = y < H ? std::clamp(W - x, 0, s) * C : 0;
-        if (inside > 0) std::memcpy(dst, in + (static_cast<size_t>(y) * W + x) * C, sizeof(T) * inside);
-        if (inside < run) std::fill(dst + inside, dst + run, T(0));
+        fn((static_cast<size_t>(i) * blocks_wide_ + j) * Cb + static_cast<size_t>(py) * s * C,
+           (static_cast<size_t>(y) * W + x) * C, inside);
       }
     }
 }
 
+// blocks [(i*Wb + j), (py*s + px)*C + c] = in [i*s + py, j*s + px, c], zero past the image.
+template <class T>
+void Conv2d<T>::to_blocks(const T* in, T* blocks) const {
+  const int run = shape_.stride * shape_.in_channels;
+  for_each_run([&](size_t block, size_t image, int inside) {
+    if (inside > 0) std::memcpy(blocks + block, in + image, sizeof(T) * inside);
+    std::fill(blocks + block + inside, blocks + block + run, T(0));
+  });
+}
+
 template <class T>
 void Conv2d<T>::add_from_blocks(const T* dblocks, T* din) const {
-  const int H = shape_.in_height, W = shape_.in_width, C = shape_.in_channels, s = shape_.stride;
-  const int Cb = block_channels(), run = s * C;
-  for (int i = 0; i < blocks_high_; ++i)
-    for (int py = 0; py < s; ++py) {
-      const int y = i * s + py;
-      if (y >= H) continue;
-      for (int j = 0; j < blocks_wide_; ++j) {
-        const int x = j * s, inside = std::clamp(W - x, 0, s) * C;
-        const T* src = dblocks + (static_cast<size_t>(i) * blocks_wide_ + j) * Cb + py * run;
-        T* dst = din + (static_cast<size_t>(y) * W + x) * C;
-        for (int e = 0; e < inside; ++e) dst[e] += src[e];
-      }
-    }
+  for_each_run([&](size_t block, size_t image, int inside) {
+    for (int e = 0; e < inside; ++e) din[image + e] += dblocks[block + e];
+  });
 }
 
 template <class T>
 std::vector<typename Conv2d<T>::Scratch>& Conv2d<T>::scratch(int workers, bool backward) {
   if (static_cast<int>(scratch_.size()) < workers) scratch_.resize(workers);
   const size_t nb = static_cast<size_t>(blocks_high_) * blocks_wide_ * block_channels();
-  const size_t rows = static_cast<size_t>(backward ? padded_rows() : tile_) * shape_.out_channels;
   for (int t = 0; t < workers; ++t) {
     Scratch& s = scratch_[t];
     s.blocks.resize(nb);
     s.acc.resize(static_cast<size_t>(tile_) * shape_.out_channels);
     if (backward) {
       s.dblocks.resize(nb);
-      s.grad.resize(rows);
+      s.grad.resize(static_cast<size_t>(padded_rows()) * shape_.out_channels);
     }
   }
   return scratch_;

@@ -63,6 +63,8 @@ class Conv2d {
   int block_channels() const { return shape_.stride * shape_.stride * shape_.in_channels; }
   int padded_patch() const { return q_ * q_ * block_channels(); }  // K'
   void pack_weight();
+  template <class Fn>
+  void for_each_run(Fn fn) const;                         // the regrouping's contiguous runs
   void to_blocks(const T* in, T* blocks) const;           // in [H, W, C] -> blocks
   void add_from_blocks(const T* dblocks, T* din) const;   // din += the reverse regrouping
   void forward_rows(const T* blocks, T* out, Scratch& s, int r0, int r1) const;  // padded rows r0..r1
