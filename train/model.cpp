@@ -228,23 +228,22 @@ void Network<T>::reserve(int batch) {
 template <class T>
 void Network<T>::encode_instructions(const std::vector<std::vector<int>>& instructions) {
   // Only a few distinct instructions (70 in all) appear in a batch: encode each once.
+  // The distinct ones go to the GRU together, their words one after another.
   std::map<std::vector<int>, int> index;
-  distinct_.clear();
-  sample_instruction_.resize(instructions.size());
-  for (size_t b = 0; b < instructions.size(); ++b) {
-    if (instructions[b].empty()) throw std::runtime_error("sample " + std::to_string(b) + " has an empty instruction");
-    auto [it, fresh] = index.emplace(instructions[b], static_cast<int>(distinct_.size()));
-    if (fresh) distinct_.push_back(instructions[b]);
-    sample_instruction_[b] = it->second;
-  }
-  // All distinct instructions through the GRU at once, their words one after another.
   tokens_.clear();
   lengths_.clear();
   last_.clear();
-  for (const auto& words : distinct_) {
-    tokens_.insert(tokens_.end(), words.begin(), words.end());
-    lengths_.push_back(static_cast<int>(words.size()));
-    last_.push_back(static_cast<int>(tokens_.size()) - 1);
+  sample_instruction_.resize(instructions.size());
+  for (size_t b = 0; b < instructions.size(); ++b) {
+    const auto& words = instructions[b];
+    if (words.empty()) throw std::runtime_error("sample " + std::to_string(b) + " has an empty instruction");
+    auto [it, fresh] = index.emplace(words, static_cast<int>(lengths_.size()));
+    if (fresh) {
+      tokens_.insert(tokens_.end(), words.begin(), words.end());
+      lengths_.push_back(static_cast<int>(words.size()));
+      last_.push_back(static_cast<int>(tokens_.size()) - 1);
+    }
+    sample_instruction_[b] = it->second;
   }
   const int N = static_cast<int>(tokens_.size()), E = config_.embedding, H = config_.hidden;
   words_.resize(static_cast<size_t>(N) * E);

@@ -124,8 +124,7 @@ class Network {
   std::vector<T> hidden_, logits_, probabilities_;   // [B,512], [B,3], [B,3]
   std::vector<T> instruction_;   // [B, hidden]
   // Distinct instructions of the batch: the GRU encodes each once, all of them in step.
-  std::vector<std::vector<int>> distinct_;
-  std::vector<int> sample_instruction_;  // [B] -> index into distinct_
+  std::vector<int> sample_instruction_;       // [B] -> which distinct instruction
   std::vector<int> tokens_, lengths_, last_;  // distinct ones' words one after another; lengths; last rows
   std::vector<T> words_, states_, caches_;    // those rows' [N,E], [N,H], [N,4H]
   // Gradients of the activations (same shapes as above).

@@ -81,8 +81,8 @@ template <class T>
 void GRU<T>::backward(const T* x, const std::vector<int>& lengths, const T* h, const T* cache, const T* dh, T* dx) {
   const int H = hidden_, N = arrange(lengths), S = static_cast<int>(lengths.size());
   const size_t n3 = static_cast<size_t>(N) * 3 * H;
-  gi_.assign(n3, T(0));
-  gh_.assign(n3, T(0));
+  gi_.resize(n3);  // every row is written below
+  gh_.resize(n3);
   hprev_.assign(static_cast<size_t>(N) * H, T(0));
   step_.resize(static_cast<size_t>(S) * 3 * H);
   slot_.assign(static_cast<size_t>(S) * H, T(0));  // the gradient carried to the previous state
