@@ -153,8 +153,11 @@ TableResult run_table(const TableRunOptions& options) {
     const std::string label = "cell " + std::to_string(k + 1) + "/" + std::to_string(grid.size()) + " " +
                               row_name(algo, model) + " " + mode;
     auto cached = read_json_if(result_file);
-    const train::DaggerOptions dagger =
+    train::DaggerOptions dagger =
         cell_options(c, algo, model, mode, run_dir.string(), options.threads, options.progress);
+    // The BC cell of the same model and mode ran first (grid order); its round 1 is this one's.
+    if (algo == "dagger" && std::count(c.algos.begin(), c.algos.end(), "bc"))
+      dagger.first_round_from = (fs::path(options.out_dir) / "cells" / ("bc-" + model + "-" + mode)).string();
     if (cached && cached->value("key", json()) == eval_key(c) && cached->value("options", json()) == dagger.to_json()) {
       CellResult cell = cell_from_json(cached->at("cell"));
       say(options.progress, label + ": finished earlier (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +

@@ -197,6 +197,45 @@ TEST_F(DaggerTest, BcRoundsAreAllOracle) {
   EXPECT_NE(r.rounds[0].run_seed, r.rounds[1].run_seed);
 }
 
+// The run folder whose data a round's checkpoint was trained on (its first shard's folder).
+fs::path trained_in(const std::string& checkpoint) {
+  const json config = json::parse(load_checkpoint_header(checkpoint).train_config_json);
+  return fs::path(config.at("data").at(0).get<std::string>()).parent_path().parent_path();
+}
+
+// DAgger's round 1 (beta 1) is BC's: a DAgger run pointed at a finished BC run with the same
+// options copies that round and still ends with the weights of a run that trained round 1
+// itself; a BC run with another learning rate is not used.
+TEST_F(DaggerTest, CopiesRoundOneFromABcRunWithTheSameOptions) {
+  DaggerOptions bc = tiny(ImitationAlgo::bc, path("bc"));
+  bc.rounds = 2;
+  run_dagger(bc);
+  DaggerOptions other_bc = bc;
+  other_bc.lr = bc.lr / 2;
+  other_bc.out_dir = path("bc-other-lr");
+  run_dagger(other_bc);
+
+  DaggerOptions alone = tiny(ImitationAlgo::dagger, path("alone"));
+  alone.rounds = 2;
+  const DaggerResult a = run_dagger(alone);
+  DaggerOptions copying = alone;
+  copying.out_dir = path("copying");
+  copying.first_round_from = bc.out_dir;
+  const DaggerResult c = run_dagger(copying);
+  DaggerOptions refusing = alone;
+  refusing.out_dir = path("refusing");
+  refusing.first_round_from = other_bc.out_dir;
+  const DaggerResult r = run_dagger(refusing);
+
+  EXPECT_EQ(trained_in(c.rounds[0].checkpoint), fs::path(bc.out_dir));        // copied
+  EXPECT_EQ(trained_in(c.rounds[1].checkpoint), fs::path(copying.out_dir));   // then its own
+  EXPECT_EQ(trained_in(r.rounds[0].checkpoint), fs::path(refusing.out_dir));  // trained itself
+  expect_same_weights(c.rounds[0].checkpoint, a.rounds[0].checkpoint);
+  expect_same_weights(c.final_checkpoint, a.final_checkpoint);
+  expect_same_weights(r.final_checkpoint, a.final_checkpoint);
+  EXPECT_GT(c.rounds[1].learner_steps, 0u);  // round 2 is DAgger's own
+}
+
 // Relabelling reaches every round's training, is recorded with the run, and a rerun with
 // another share is refused rather than mixed into the same folder.
 TEST_F(DaggerTest, RelabelReachesEveryRoundsTraining) {

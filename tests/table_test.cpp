@@ -387,6 +387,10 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
     EXPECT_LE(c["mt"]["ci_low"].get<double>(), c["mt"]["accuracy"].get<double>());
     EXPECT_GE(c["mt"]["ci_high"].get<double>(), c["mt"]["accuracy"].get<double>());
   }
+  // Each DAgger cell takes round 1 (beta 1) from the BC cell of its model.
+  size_t copied = 0;
+  for (size_t p = 0; (p = err.find("the same as BC's round 1, copied from", p)) != std::string::npos; ++p) ++copied;
+  EXPECT_EQ(copied, 2u) << err;
   const auto mtime = fs::last_write_time(dir / "results" / "cells" / "dagger-ga-easy" / "final.h5");
 
   auto [code2, out2, err2] = run("second");

@@ -65,6 +65,11 @@ struct DaggerOptions {
   int threads = 0;                 // 0: every core (results are reproducible per thread count)
   std::string out_dir;             // RUN_DIR
   bool progress = true;            // progress lines on stderr
+  // A BC run dir with otherwise the same options. DAgger's round 1 (beta 1) is BC's round 1
+  // bit for bit, so when that run has finished its round 1, this run copies the round's shard
+  // and checkpoint instead of generating and training them again. Not part of to_json():
+  // the result is the same either way.
+  std::string first_round_from;
 
   void validate() const;  // throws std::invalid_argument naming the bad option
   // Everything that determines the result (not threads or progress): a resumed run must
