@@ -77,6 +77,10 @@ void add_dagger(CLI::App& root) {
   cmd->add_option("--val-fraction", o.val_fraction, "Share of episodes held out for the validation line")
       ->capture_default_str()->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--out", o.out_dir, "Run folder RUN_DIR")->required();
+  cmd->add_option("--first-round-from", o.first_round_from,
+                  "A BC run folder with the same flags but --algo bc: DAgger's round 1 (beta 1) is BC's bit for bit, "
+                  "so it is copied from there instead of recomputed (when that run has finished round 1 at the same "
+                  "thread count; otherwise this run says why and computes its own)");
   cmd->add_flag("--quiet", f->quiet, "No progress on stderr");
   cmd->add_flag("--json", f->json, "Print the rounds as one JSON object on stdout");
   add_env_flags(*cmd, f->env);

@@ -419,5 +419,43 @@ TEST_F(DaggerTest, ResumesAfterKillToTheSameWeights) {
   }
 }
 
+// `raygate dagger --first-round-from`: copies round 1 from a BC run of the same flags, and
+// says why not when the flags differ (and then trains its own round 1).
+TEST_F(DaggerTest, FirstRoundFromOnTheCommandLine) {
+  const fs::path bc = dir_ / "cli-bc", other = dir_ / "cli-bc-other";
+  // dagger_args with flag=value pairs set (replaced where present, else added).
+  auto with = [](std::vector<std::string> args, const std::vector<std::pair<std::string, std::string>>& set) {
+    for (const auto& [flag, value] : set) {
+      auto at = std::find(args.begin(), args.end(), flag);
+      if (at != args.end()) *(at + 1) = value;
+      else args.insert(args.end() - 2, {flag, value});  // before --out RUN_DIR
+    }
+    return args;
+  };
+  ASSERT_EQ(wait_exit(spawn(with(dagger_args(bc.string()), {{"--algo", "bc"}}), (dir_ / "cli-bc.log").string())), 0);
+  ASSERT_EQ(wait_exit(spawn(with(dagger_args(other.string()), {{"--algo", "bc"}, {"--lr", "0.0005"}}),
+                            (dir_ / "cli-bc-other.log").string())),
+            0);
+  auto slurp = [](const fs::path& p) {
+    std::ifstream f(p);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  };
+  const fs::path copying = dir_ / "cli-copying", refusing = dir_ / "cli-refusing";
+  ASSERT_EQ(wait_exit(spawn(with(dagger_args(copying.string()), {{"--first-round-from", bc.string()}}),
+                            copying.string() + ".log")),
+            0);
+  ASSERT_EQ(wait_exit(spawn(with(dagger_args(refusing.string()), {{"--first-round-from", other.string()}}),
+                            refusing.string() + ".log")),
+            0);
+  EXPECT_NE(slurp(copying.string() + ".log").find("the same as BC's round 1, copied from " + bc.string()),
+            std::string::npos);
+  EXPECT_NE(slurp(refusing.string() + ".log")
+                .find("not copying round 1 from " + other.string() + ": its options are not these with algo bc"),
+            std::string::npos);
+  EXPECT_EQ(trained_in((copying / "round-1.h5").string()), bc);
+  EXPECT_EQ(trained_in((refusing / "round-1.h5").string()), refusing);
+  expect_same_weights((copying / "final.h5").string(), (refusing / "final.h5").string());
+}
+
 }  // namespace
 }  // namespace raygate::train

@@ -69,31 +69,33 @@ void write_state(const DaggerOptions& o, const std::vector<RoundRecord>& rounds,
 }
 
 // Copies round 1 (shard, then checkpoint) from the BC run `o.first_round_from` when that run
-// has the same options apart from the algorithm and its round-1 shard has the name this run
-// would give its own (so the same maps, labeller and beta). Returns whether it did.
-bool copy_bc_first_round(const DaggerOptions& o, const std::string& shard, const std::string& checkpoint) {
+// has the same options apart from the algorithm, has finished round 1 at this run's thread
+// count, and its round-1 shard has the name this run would give its own (the same maps,
+// labeller and beta). Returns why it did not ("" when it did).
+std::string copy_bc_first_round(const DaggerOptions& o, const std::string& shard, const std::string& checkpoint) {
   const fs::path from(o.first_round_from);
-  if (o.first_round_from.empty() || !fs::exists(state_path(from.string()))) return false;
+  if (!fs::exists(state_path(from.string()))) return "it has no " + state_path(from.string()).string();
   DaggerOptions bc = o;
   bc.algo = ImitationAlgo::bc;
   std::ifstream in(state_path(from.string()));
   const json state = json::parse(in, nullptr, false);
-  if (state.is_discarded() || state.value("options", json()) != bc.to_json()) return false;
+  if (state.is_discarded() || state.value("options", json()) != bc.to_json())
+    return "its options are not these with algo bc";
   const DaggerResult done = read_dagger_state(from.string());
-  if (done.rounds.empty()) return false;
   const fs::path bc_shard = from / "data" / fs::path(shard).filename();
   const fs::path bc_checkpoint = round_checkpoint(from.string(), 1);
-  if (fs::path(done.rounds[0].shard).filename() != bc_shard.filename() || !fs::exists(bc_shard) ||
-      !fs::exists(bc_checkpoint))
-    return false;
+  if (done.rounds.empty() || fs::path(done.rounds[0].shard).filename() != bc_shard.filename() ||
+      !fs::exists(bc_shard) || !fs::exists(bc_checkpoint))
+    return "it has not finished round 1";
   // Training is bitwise reproducible per thread count only.
   const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const json trained = json::parse(load_checkpoint_header(bc_checkpoint.string()).trainer_state_json, nullptr, false);
-  if (trained.is_discarded() || trained.value("threads", 0) != threads) return false;
+  if (trained.is_discarded() || trained.value("threads", 0) != threads)
+    return "it trained at another thread count";
   // Shard first: a kill between the two leaves a run that trains round 1 from the shard.
   dataset::copy_file_atomically(bc_shard, shard);
   dataset::copy_file_atomically(bc_checkpoint, checkpoint);
-  return true;
+  return "";
 }
 
 }  // namespace
@@ -255,9 +257,12 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
     if (rec.beta < 1) learner = load_learned_policy(previous, o.threads, o.learner_actions);
     const std::string config_json = generation_config_json(g, oracle, learner.get(), rec.beta, r);
     rec.shard = (data_dir / shard_file_name(g, config_json, r)).string();
-    if (r == 1 && rec.beta == 1 && o.algo == ImitationAlgo::dagger && !fs::exists(rec.shard) &&
-        !fs::exists(rec.checkpoint) && copy_bc_first_round(o, rec.shard, rec.checkpoint))
-      say(o.progress, head + ": the same as BC's round 1, copied from " + o.first_round_from);
+    if (r == 1 && rec.beta == 1 && o.algo == ImitationAlgo::dagger && !o.first_round_from.empty() &&
+        !fs::exists(rec.shard) && !fs::exists(rec.checkpoint)) {
+      const std::string why_not = copy_bc_first_round(o, rec.shard, rec.checkpoint);
+      say(o.progress, head + (why_not.empty() ? ": the same as BC's round 1, copied from " + o.first_round_from
+                                              : ": not copying round 1 from " + o.first_round_from + ": " + why_not));
+    }
     if (fs::exists(rec.shard)) {
       say(o.progress, head + ": reusing " + rec.shard);
     } else {
