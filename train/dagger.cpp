@@ -2,7 +2,6 @@
 // makes every finished round durable.
 #include "train/dagger.hpp"
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -10,7 +9,6 @@
 #include <fstream>
 #include <memory>
 #include <stdexcept>
-#include <thread>
 
 #include "dataset/atomic_file.hpp"
 #include "dataset/shard.hpp"
@@ -19,6 +17,7 @@
 #include "oracle/oracle.hpp"
 #include "train/checkpoint.hpp"
 #include "train/learned_policy.hpp"
+#include "train/nn/threads.hpp"
 #include "train/trainer.hpp"
 
 namespace raygate::train {
@@ -88,7 +87,7 @@ std::string copy_bc_first_round(const DaggerOptions& o, const std::string& shard
       !fs::exists(bc_shard) || !fs::exists(bc_checkpoint))
     return "it has not finished round 1";
   // Training is bitwise reproducible per thread count only.
-  const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = nn::threads_for(o.threads);
   const json trained = json::parse(load_checkpoint_header(bc_checkpoint.string()).trainer_state_json, nullptr, false);
   if (trained.is_discarded() || trained.value("threads", 0) != threads)
     return "it trained at another thread count";

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <stdexcept>
-#include <thread>
 
 #include "generator/catalog.hpp"
 #include "generator/random.hpp"
@@ -37,7 +36,7 @@ std::string action_choice_name(ActionChoice c) { return c == ActionChoice::sampl
 
 LearnedPolicy::LearnedPolicy(std::unique_ptr<Model> model, int threads, int max_batch, ActionChoice choice)
     : model_(std::move(model)),
-      threads_(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))),
+      threads_(nn::threads_for(threads)),
       max_batch_(max_batch),
       choice_(choice) {
   if (!model_) throw std::invalid_argument("learned policy without a model");

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <stdexcept>
-#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -23,7 +22,7 @@ PredictResult predict(const PredictOptions& o) {
   if (o.out.empty()) throw std::invalid_argument("no output file given (--out)");
   if (o.batch < 1) throw std::invalid_argument("--batch must be at least 1");
   if (o.threads < 0) throw std::invalid_argument("--threads must be at least 0 (0: every core)");
-  nn::set_threads(o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  nn::set_threads(nn::threads_for(o.threads));
 
   const Checkpoint ckpt = load_checkpoint(o.checkpoint);
   TrainingData data(o.data);

@@ -8,7 +8,6 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
-#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -278,7 +277,7 @@ void require_mirror_symmetric_labels(const TrainingData& data) {
 
 TrainResult train(const TrainOptions& options) {
   options.validate();
-  const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = nn::threads_for(options.threads);
   nn::set_threads(threads);
   Progress progress(options.progress);
 

@@ -1,6 +1,8 @@
 #include "train/nn/threads.hpp"
 
+#include <algorithm>
 #include <stdexcept>
+#include <thread>
 #include <string>
 
 #include <Eigen/Core>
@@ -17,5 +19,9 @@ void set_threads(int threads) {
 }
 
 int threads() { return omp_get_max_threads(); }
+
+int threads_for(int requested) {
+  return requested > 0 ? requested : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
 
 }  // namespace raygate::train::nn

@@ -9,6 +9,8 @@ namespace raygate::train::nn {
 // Sets the threads used by every layer (>= 1).
 void set_threads(int threads);
 int threads();
+// A --threads value as a count: `requested` when positive, else every core (at least 1).
+int threads_for(int requested);
 
 // Items [begin, end) of `count` that worker `index` of `workers` handles: contiguous, fixed.
 inline std::pair<int, int> partition(int count, int workers, int index) {
