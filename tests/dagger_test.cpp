@@ -1,6 +1,7 @@
 // The BC/DAgger loop at a tiny image size: the beta schedule, one shard per round with its
-// round and beta, who acted consistent with beta, growing training data, the MT curve, and
-// resume after a kill -9 (the same final weights as an uninterrupted run).
+// round and beta, who acted consistent with beta, growing training data, the MT curve,
+// round 1 copied from a BC run, and resume after a kill -9 (the same final weights as an
+// uninterrupted run).
 #include <gtest/gtest.h>
 
 #include <signal.h>
