@@ -80,10 +80,10 @@ std::string copy_bc_first_round(const DaggerOptions& o, const std::string& shard
   const json state = json::parse(in, nullptr, false);
   if (state.is_discarded() || state.value("options", json()) != bc.to_json())
     return "its options are not these with algo bc";
-  const DaggerResult done = read_dagger_state(from.string());
+  const json rounds = state.value("rounds", json::array());
   const fs::path bc_shard = from / "data" / fs::path(shard).filename();
   const fs::path bc_checkpoint = round_checkpoint(from.string(), 1);
-  if (done.rounds.empty() || fs::path(done.rounds[0].shard).filename() != bc_shard.filename() ||
+  if (rounds.empty() || fs::path(round_from_json(rounds[0]).shard).filename() != bc_shard.filename() ||
       !fs::exists(bc_shard) || !fs::exists(bc_checkpoint))
     return "it has not finished round 1";
   // Training is bitwise reproducible per thread count only.
