@@ -26,6 +26,8 @@ endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
+set(BLA_VENDOR OpenBLAS)  # the GEMM kernel on AVX2 machines (train/nn/gemm.hpp)
+find_package(BLAS REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(Ceres REQUIRED)

@@ -10,6 +10,7 @@
 #include "app/command.hpp"
 #include "dataset/error_text.hpp"
 #include "train/nn/allocator.hpp"
+#include "train/nn/gemm.hpp"
 
 namespace raygate::app {
 namespace {
@@ -81,6 +82,9 @@ int main(int argc, char** argv) {
   root.require_subcommand(1);
   for (auto& [name, setup] : raygate::app::registry()) setup(root);
   try {
+    // Choose the GEMM kernel here, where a bad RAYGATE_GEMM is one line, not a throw inside
+    // a worker thread.
+    raygate::train::nn::gemm_backend();
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     return root.exit(e);

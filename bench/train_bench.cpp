@@ -4,15 +4,16 @@
 #include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <random>
 #include <stdexcept>
 #include <vector>
 
-#include <Eigen/Core>
 #include <nlohmann/json.hpp>
 #include <omp.h>
 
 #include "generator/catalog.hpp"
 #include "generator/random.hpp"
+#include "train/nn/gemm.hpp"
 #include "train/nn/threads.hpp"
 
 namespace raygate::bench {
@@ -109,24 +110,28 @@ double training_flop_per_sample(const train::ModelConfig& config) {
 }
 
 double measure_gemm_gflops(int threads, double seconds, double* per_cpu_second) {
-  using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const int m = 684, k = 2048, n = 64;  // conv2 at 3x168x300: positions x patch x channels
   double rate = 0, cpu_rate = 0;
   // Each thread's own rate (its work over its own time), summed: the rate of all cores at once.
 #pragma omp parallel num_threads(threads) reduction(+ : rate, cpu_rate)
   {
-    Mat a = Mat::Random(m, k), b = Mat::Random(k, n), c(m, n);
-    c.noalias() = a * b;  // warm up
+    std::vector<float> a(static_cast<size_t>(m) * k), b(static_cast<size_t>(k) * n), c(static_cast<size_t>(m) * n);
+    std::mt19937 random(1234 + omp_get_thread_num());
+    std::uniform_real_distribution<float> uniform(-1, 1);
+    for (float& x : a) x = uniform(random);
+    for (float& x : b) x = uniform(random);
+    const auto product = [&] { train::nn::gemm(false, false, m, n, k, a.data(), k, b.data(), n, c.data(), n, false); };
+    product();  // warm up
 #pragma omp barrier
     const auto start = Clock::now();
     const double cpu0 = cpu_now(CLOCK_THREAD_CPUTIME_ID);
     long reps = 0;
     do {
-      c.noalias() = a * b;
+      product();
       ++reps;
     } while (since(start) < seconds);
     const double elapsed = since(start);
-    rate += 2.0 * m * n * k * reps / elapsed / 1e9 + 0.0f * c(0, 0);
+    rate += 2.0 * m * n * k * reps / elapsed / 1e9 + 0.0f * c[0];
     cpu_rate += 2.0 * m * n * k * reps / (cpu_now(CLOCK_THREAD_CPUTIME_ID) - cpu0) / 1e9;
   }
   if (per_cpu_second) *per_cpu_second = cpu_rate;
@@ -189,6 +194,7 @@ std::string to_json(const NetworkBenchReport& r) {
                       {"samples_per_second", r.samples_per_second},
                       {"gflop_per_sample", r.gflop_per_sample},
                       {"achieved_gflops", r.achieved_gflops},
+                      {"gemm_backend", train::nn::gemm_backend_name(train::nn::gemm_backend())},
                       {"gemm_gflops", r.gemm_gflops},
                       {"roofline_samples_per_second", r.roofline_samples_per_second},
                       {"share_of_roofline", r.share_of_roofline},
@@ -209,11 +215,11 @@ std::string to_text(const NetworkBenchReport& r) {
   std::snprintf(buf, sizeof buf,
                 "%s %s: batch %d, %dx%d, %d threads, %d steps in %.2f s\n"
                 "  %.1f %s (%.1f GFLOP/s of GEMM work, %.3f GFLOP per sample)\n"
-                "  float GEMM measured now: %.1f GFLOP/s -> roofline %.1f %s; reached %.0f%%\n"
+                "  float GEMM (%s) measured now: %.1f GFLOP/s -> roofline %.1f %s; reached %.0f%%\n"
                 "  by CPU time: %.1f %s per CPU-second (GEMM %.1f GFLOP/s per thread-CPU-second x %d); reached %.0f%%\n",
                 r.what.c_str(), r.options.model.c_str(), r.options.batch, r.options.height, r.options.width, r.threads,
                 r.options.steps, r.seconds, r.samples_per_second, unit, r.achieved_gflops, r.gflop_per_sample,
-                r.gemm_gflops, r.roofline_samples_per_second, unit, 100 * r.share_of_roofline, r.samples_per_cpu_second,
+                train::nn::gemm_backend_name(train::nn::gemm_backend()), r.gemm_gflops, r.roofline_samples_per_second, unit, 100 * r.share_of_roofline, r.samples_per_cpu_second,
                 unit, r.gemm_gflops_cpu / r.threads, r.threads, 100 * r.share_of_roofline_cpu);
   return buf;
 }

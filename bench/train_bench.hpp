@@ -27,7 +27,7 @@ struct NetworkBenchReport {
   double seconds = 0;             // timed wall time
   double samples_per_second = 0;  // frames/s for infer
   double gflop_per_sample = 0;    // GEMM work per sample (2 x multiply-adds)
-  double gemm_gflops = 0;         // measured: Eigen float GEMM of conv2's shape, one per thread
+  double gemm_gflops = 0;         // measured: float GEMM of conv2's shape, one per thread
   double roofline_samples_per_second = 0;
   double share_of_roofline = 0;
   double achieved_gflops = 0;
@@ -47,8 +47,8 @@ struct NetworkBenchReport {
 double inference_flop_per_sample(const train::ModelConfig& config);
 double training_flop_per_sample(const train::ModelConfig& config);
 
-// Eigen float GEMM rate in GFLOP/s with `threads` threads each running its own single-threaded
-// product of conv2's shape ([684 x 2048] x [2048 x 64]), as the conv layers do.
+// Float GEMM rate in GFLOP/s of the kernel the layers use (nn::gemm), with `threads` threads
+// each running its own single-threaded product of conv2's shape ([684 x 2048] x [2048 x 64]).
 double measure_gemm_gflops(int threads, double seconds, double* per_cpu_second = nullptr);
 
 NetworkBenchReport bench_train(const NetworkBenchOptions& options);
