@@ -1,7 +1,7 @@
 // The BC/DAgger loop at a tiny image size: the beta schedule, one shard per round with its
 // round and beta, who acted consistent with beta, growing training data, the MT curve,
-// round 1 copied from a BC run, and resume after a kill -9 (the same final weights as an
-// uninterrupted run).
+// round 1 copied from a BC run of the same options and GEMM kernel, and resume after a kill -9
+// (the same final weights as an uninterrupted run).
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -25,6 +26,7 @@
 #include "train/checkpoint.hpp"
 #include "train/dagger.hpp"
 #include "train/model_state.hpp"
+#include "train/nn/gemm.hpp"
 
 namespace raygate::train {
 namespace {
@@ -437,11 +439,28 @@ TEST_F(DaggerTest, FirstRoundFromOnTheCommandLine) {
   ASSERT_EQ(wait_exit(spawn(with(dagger_args(other.string()), {{"--algo", "bc"}, {"--lr", "0.0005"}}),
                             (dir_ / "cli-bc-other.log").string())),
             0);
+  // The same BC run through the other GEMM kernel: the same options, other weights.
+  const fs::path other_kernel = dir_ / "cli-bc-other-kernel";
+  const char* other_gemm = nn::gemm_backend() == nn::GemmBackend::eigen ? "openblas" : "eigen";
+  setenv("RAYGATE_GEMM", other_gemm, 1);
+  const int other_kernel_exit = wait_exit(
+      spawn(with(dagger_args(other_kernel.string()), {{"--algo", "bc"}}), (dir_ / "cli-bc-other-kernel.log").string()));
+  unsetenv("RAYGATE_GEMM");
+  ASSERT_EQ(other_kernel_exit, 0);
   auto slurp = [](const fs::path& p) {
     std::ifstream f(p);
     return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   };
   const fs::path copying = dir_ / "cli-copying", refusing = dir_ / "cli-refusing";
+  const fs::path refusing_kernel = dir_ / "cli-refusing-kernel";
+  ASSERT_EQ(wait_exit(spawn(with(dagger_args(refusing_kernel.string()), {{"--first-round-from", other_kernel.string()}}),
+                            refusing_kernel.string() + ".log")),
+            0);
+  EXPECT_NE(slurp(refusing_kernel.string() + ".log")
+                .find("not copying round 1 from " + other_kernel.string() + ": it trained with another GEMM kernel than " +
+                      nn::gemm_backend_name(nn::gemm_backend())),
+            std::string::npos);
+  EXPECT_EQ(trained_in((refusing_kernel / "round-1.h5").string()), refusing_kernel);
   ASSERT_EQ(wait_exit(spawn(with(dagger_args(copying.string()), {{"--first-round-from", bc.string()}}),
                             copying.string() + ".log")),
             0);

@@ -17,6 +17,7 @@
 #include "oracle/oracle.hpp"
 #include "train/checkpoint.hpp"
 #include "train/learned_policy.hpp"
+#include "train/nn/gemm.hpp"
 #include "train/nn/threads.hpp"
 #include "train/trainer.hpp"
 
@@ -86,11 +87,14 @@ std::string copy_bc_first_round(const DaggerOptions& o, const std::string& shard
   if (rounds.empty() || fs::path(round_from_json(rounds[0]).shard).filename() != bc_shard.filename() ||
       !fs::exists(bc_shard) || !fs::exists(bc_checkpoint))
     return "it has not finished round 1";
-  // Training is bitwise reproducible per thread count only.
+  // Training is bitwise reproducible per thread count and GEMM kernel only (checkpoints from
+  // before the kernel was recorded were all Eigen's).
   const int threads = nn::threads_for(o.threads);
   const json trained = json::parse(load_checkpoint_header(bc_checkpoint.string()).trainer_state_json, nullptr, false);
   if (trained.is_discarded() || trained.value("threads", 0) != threads)
     return "it trained at another thread count";
+  const std::string gemm = nn::gemm_backend_name(nn::gemm_backend());
+  if (trained.value("gemm", std::string("eigen")) != gemm) return "it trained with another GEMM kernel than " + gemm;
   // Shard first: a kill between the two leaves a run that trains round 1 from the shard.
   dataset::copy_file_atomically(bc_shard, shard);
   dataset::copy_file_atomically(bc_checkpoint, checkpoint);

@@ -15,6 +15,7 @@
 #include "train/batches.hpp"
 #include "train/checkpoint.hpp"
 #include "train/model_state.hpp"
+#include "train/nn/gemm.hpp"
 #include "train/nn/threads.hpp"
 #include "train/relabel.hpp"
 #include "train/repeats.hpp"
@@ -370,6 +371,7 @@ TrainResult train(const TrainOptions& options) {
                                  {"epochs_done", epochs_done},
                                  {"shuffle", "Fisher-Yates, seeded by (seed, epoch)"},
                                  {"threads", threads},
+                                 {"gemm", nn::gemm_backend_name(nn::gemm_backend())},
                                  {"optimizer_steps", optimiser.steps()},
                                  {"train_states", split.train.size()},
                                  {"validation_states", split.validation.size()},
