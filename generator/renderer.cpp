@@ -116,22 +116,36 @@ inline uint32_t shade_texel(uint32_t t, uint32_t s) {
 
 // ---- plain kernels (the reference; used when AVX-512 is not compiled in) ----
 
-void background_row_plain(const Scratch& f, const FlatRow& r, int wp, int y, uint32_t* out) {
+// Branch-free, with both the wall's and the flat's colour worked out for every pixel and one
+// chosen, so that the compiler vectorises it (AVX2 builds have no hand-written kernel).
+void background_row_plain(const Scratch& f, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
+  const int32_t* __restrict top = f.top.get();
+  const int32_t* __restrict bottom = f.bottom.get();
+  const int32_t* __restrict v0 = f.v0.get();
+  const int32_t* __restrict dv = f.dv.get();
+  const int32_t* __restrict mortar_threshold = f.mortar_threshold.get();
+  const uint32_t* __restrict c0 = f.course[0].get();
+  const uint32_t* __restrict c1 = f.course[1].get();
+  const uint32_t* __restrict c2 = f.course[2].get();
+  const uint32_t* __restrict c3 = f.course[3].get();
+  const uint32_t* __restrict mortar = f.mortar.get();
+  const uint32_t* __restrict palette = r.palette;
+  const uint32_t ix0 = r.ix0, bx = r.bx, iy0 = r.iy0, by = r.by, low_mask = r.low_mask, grout = r.grout;
+  const int tile_shift = r.tile_shift;
   for (int x = 0; x < wp; ++x) {
-    if (f.top[x] <= y && y < f.bottom[x]) {
-      const uint32_t v = static_cast<uint32_t>(f.v0[x]) + static_cast<uint32_t>(f.dv[x]) * static_cast<uint32_t>(y);
-      const uint32_t course = (v >> (kWallFrac + textures::kBrickHeightLog2)) & 3;
-      const bool mortar = (v & ((1u << (kWallFrac + textures::kBrickHeightLog2)) - 1)) <
-                          static_cast<uint32_t>(f.mortar_threshold[x]);
-      out[x] = mortar ? f.mortar[x] : f.course[course][x];
-    } else {
-      const uint32_t ix = r.ix0 + r.bx * static_cast<uint32_t>(x);
-      const uint32_t iy = r.iy0 + r.by * static_cast<uint32_t>(x);
-      const uint32_t a = ix >> r.tile_shift, b = iy >> r.tile_shift;
-      uint32_t idx = (a ^ (b << 1) ^ (b >> 2)) & 7;  // one of 8 tile tints, varied along both axes
-      if ((ix & r.low_mask) < r.grout || (iy & r.low_mask) < r.grout) idx |= 8;
-      out[x] = r.palette[idx];
-    }
+    const uint32_t v = static_cast<uint32_t>(v0[x]) + static_cast<uint32_t>(dv[x]) * static_cast<uint32_t>(y);
+    const uint32_t course = (v >> (kWallFrac + textures::kBrickHeightLog2)) & 3;
+    const bool is_mortar = (v & ((1u << (kWallFrac + textures::kBrickHeightLog2)) - 1)) <
+                           static_cast<uint32_t>(mortar_threshold[x]);
+    const uint32_t brick = course == 0 ? c0[x] : course == 1 ? c1[x] : course == 2 ? c2[x] : c3[x];
+    const uint32_t wall = is_mortar ? mortar[x] : brick;
+    const uint32_t ix = ix0 + bx * static_cast<uint32_t>(x);
+    const uint32_t iy = iy0 + by * static_cast<uint32_t>(x);
+    const uint32_t a = ix >> tile_shift, b = iy >> tile_shift;
+    uint32_t idx = (a ^ (b << 1) ^ (b >> 2)) & 7;  // one of 8 tile tints, varied along both axes
+    idx |= ((ix & low_mask) < grout || (iy & low_mask) < grout) ? 8u : 0u;
+    const uint32_t flat = palette[idx];
+    out[x] = (top[x] <= y && y < bottom[x]) ? wall : flat;
   }
 }
 
