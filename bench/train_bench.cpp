@@ -219,8 +219,9 @@ std::string to_text(const NetworkBenchReport& r) {
                 "  by CPU time: %.1f %s per CPU-second (GEMM %.1f GFLOP/s per thread-CPU-second x %d); reached %.0f%%\n",
                 r.what.c_str(), r.options.model.c_str(), r.options.batch, r.options.height, r.options.width, r.threads,
                 r.options.steps, r.seconds, r.samples_per_second, unit, r.achieved_gflops, r.gflop_per_sample,
-                train::nn::gemm_backend_name(train::nn::gemm_backend()), r.gemm_gflops, r.roofline_samples_per_second, unit, 100 * r.share_of_roofline, r.samples_per_cpu_second,
-                unit, r.gemm_gflops_cpu / r.threads, r.threads, 100 * r.share_of_roofline_cpu);
+                train::nn::gemm_backend_name(train::nn::gemm_backend()), r.gemm_gflops, r.roofline_samples_per_second,
+                unit, 100 * r.share_of_roofline, r.samples_per_cpu_second, unit, r.gemm_gflops_cpu / r.threads,
+                r.threads, 100 * r.share_of_roofline_cpu);
   return buf;
 }
 

@@ -453,13 +453,13 @@ TEST_F(DaggerTest, FirstRoundFromOnTheCommandLine) {
   };
   const fs::path copying = dir_ / "cli-copying", refusing = dir_ / "cli-refusing";
   const fs::path refusing_kernel = dir_ / "cli-refusing-kernel";
-  ASSERT_EQ(wait_exit(spawn(with(dagger_args(refusing_kernel.string()), {{"--first-round-from", other_kernel.string()}}),
-                            refusing_kernel.string() + ".log")),
-            0);
-  EXPECT_NE(slurp(refusing_kernel.string() + ".log")
-                .find("not copying round 1 from " + other_kernel.string() + ": it trained with another GEMM kernel than " +
-                      nn::gemm_backend_name(nn::gemm_backend())),
-            std::string::npos);
+  const auto refusing_kernel_args =
+      with(dagger_args(refusing_kernel.string()), {{"--first-round-from", other_kernel.string()}});
+  ASSERT_EQ(wait_exit(spawn(refusing_kernel_args, refusing_kernel.string() + ".log")), 0);
+  const std::string kernel_refusal = "not copying round 1 from " + other_kernel.string() +
+                                     ": it trained with another GEMM kernel than " +
+                                     nn::gemm_backend_name(nn::gemm_backend());
+  EXPECT_NE(slurp(refusing_kernel.string() + ".log").find(kernel_refusal), std::string::npos);
   EXPECT_EQ(trained_in((refusing_kernel / "round-1.h5").string()), refusing_kernel);
   ASSERT_EQ(wait_exit(spawn(with(dagger_args(copying.string()), {{"--first-round-from", bc.string()}}),
                             copying.string() + ".log")),

@@ -61,7 +61,8 @@ std::vector<float> run(GemmBackend backend, const Case& t, Operands o, int offse
             o.c.data() + offset, t.ldc, accumulate);
   std::vector<float> c(static_cast<size_t>(t.m) * t.n);
   for (int i = 0; i < t.m; ++i)
-    for (int j = 0; j < t.n; ++j) c[static_cast<size_t>(i) * t.n + j] = o.c[offset + static_cast<size_t>(i) * t.ldc + j];
+    for (int j = 0; j < t.n; ++j)
+      c[static_cast<size_t>(i) * t.n + j] = o.c[offset + static_cast<size_t>(i) * t.ldc + j];
   return c;
 }
 
