@@ -23,6 +23,9 @@
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <immintrin.h>
 #define RAYGATE_RENDER_AVX512 1
+#elif defined(__AVX2__)
+#include <immintrin.h>
+#define RAYGATE_RENDER_AVX2 1  // the background kernel only; the rest runs the plain kernels
 #endif
 
 #include "generator/sprites.hpp"
@@ -284,8 +287,56 @@ void pack_row_simd(const uint32_t* in, int w, uint8_t* out) {
 }
 #endif
 
+#ifdef RAYGATE_RENDER_AVX2
+// ---- AVX2 background kernel: 8 pixels per step, the plain kernel's integers ----
+
+// Unsigned a < b on 32-bit lanes (AVX2 compares signed only): flip the sign bits.
+inline __m256i less_unsigned(__m256i a, __m256i b) {
+  const __m256i sign = _mm256_set1_epi32(static_cast<int>(0x80000000u));
+  return _mm256_cmpgt_epi32(_mm256_xor_si256(b, sign), _mm256_xor_si256(a, sign));
+}
+
+void background_row_avx2(const Scratch& f, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
+  const auto load = [](const void* p) { return _mm256_loadu_si256(static_cast<const __m256i*>(p)); };
+  constexpr int kStep = 8;
+  const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  __m256i ix = _mm256_add_epi32(_mm256_set1_epi32(r.ix0), _mm256_mullo_epi32(_mm256_set1_epi32(r.bx), lanes));
+  __m256i iy = _mm256_add_epi32(_mm256_set1_epi32(r.iy0), _mm256_mullo_epi32(_mm256_set1_epi32(r.by), lanes));
+  const __m256i step_x = _mm256_set1_epi32(r.bx * kStep), step_y = _mm256_set1_epi32(r.by * kStep);
+  const __m128i shift = _mm_cvtsi32_si128(r.tile_shift);
+  const __m256i low = _mm256_set1_epi32(r.low_mask), grout = _mm256_set1_epi32(r.grout);
+  // The 16-entry palette as two 8-entry halves; bit 3 of the index (grout) picks the half.
+  const __m256i palette_low = load(r.palette), palette_high = load(r.palette + 8);
+  const __m256i yv = _mm256_set1_epi32(y);
+  const __m256i course_low = _mm256_set1_epi32((1u << (kWallFrac + textures::kBrickHeightLog2)) - 1);
+  const __m256i course_bit0 = _mm256_set1_epi32(1u << (kWallFrac + textures::kBrickHeightLog2));
+  const __m256i course_bit1 = _mm256_set1_epi32(2u << (kWallFrac + textures::kBrickHeightLog2));
+  for (int x = 0; x < wp; x += kStep) {
+    const __m256i a = _mm256_srl_epi32(ix, shift), b = _mm256_srl_epi32(iy, shift);
+    const __m256i tint = _mm256_xor_si256(a, _mm256_xor_si256(_mm256_slli_epi32(b, 1), _mm256_srli_epi32(b, 2)));
+    const __m256i in_grout = _mm256_or_si256(less_unsigned(_mm256_and_si256(ix, low), grout),
+                                             less_unsigned(_mm256_and_si256(iy, low), grout));
+    // vpermd reads the index's low 3 bits: the tint.
+    const __m256i flat = _mm256_blendv_epi8(_mm256_permutevar8x32_epi32(palette_low, tint),
+                                            _mm256_permutevar8x32_epi32(palette_high, tint), in_grout);
+    const __m256i wall = _mm256_andnot_si256(_mm256_cmpgt_epi32(load(f.top.get() + x), yv),
+                                             _mm256_cmpgt_epi32(load(f.bottom.get() + x), yv));
+    const __m256i v = _mm256_add_epi32(load(f.v0.get() + x), _mm256_mullo_epi32(load(f.dv.get() + x), yv));
+    const __m256i b0 = _mm256_cmpeq_epi32(_mm256_and_si256(v, course_bit0), course_bit0);
+    const __m256i b1 = _mm256_cmpeq_epi32(_mm256_and_si256(v, course_bit1), course_bit1);
+    const __m256i c01 = _mm256_blendv_epi8(load(f.course[0].get() + x), load(f.course[1].get() + x), b0);
+    const __m256i c23 = _mm256_blendv_epi8(load(f.course[2].get() + x), load(f.course[3].get() + x), b0);
+    const __m256i is_mortar = less_unsigned(_mm256_and_si256(v, course_low), load(f.mortar_threshold.get() + x));
+    const __m256i brick = _mm256_blendv_epi8(_mm256_blendv_epi8(c01, c23, b1), load(f.mortar.get() + x), is_mortar);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + x), _mm256_blendv_epi8(flat, brick, wall));
+    ix = _mm256_add_epi32(ix, step_x);
+    iy = _mm256_add_epi32(iy, step_y);
+  }
+}
+#endif
+
 bool use_simd() {
-#ifdef RAYGATE_RENDER_AVX512
+#if defined(RAYGATE_RENDER_AVX512) || defined(RAYGATE_RENDER_AVX2)
   // RAYGATE_RENDER_PLAIN=1 selects the plain kernels (tests compare the two paths).
   const char* plain = std::getenv("RAYGATE_RENDER_PLAIN");
   return !(plain && plain[0] == '1');
@@ -635,8 +686,11 @@ struct Renderer::Impl {
     uint32_t* row = f.row.get();
     for (int y = 0; y < H; ++y) {
       const FlatRow r = flat_row(y);
-#ifdef RAYGATE_RENDER_AVX512
+#if defined(RAYGATE_RENDER_AVX512)
       if (simd) background_row_simd(f, r, Wp, y, row);
+      else
+#elif defined(RAYGATE_RENDER_AVX2)
+      if (simd) background_row_avx2(f, r, Wp, y, row);
       else
 #endif
         background_row_plain(f, r, Wp, y, row);
