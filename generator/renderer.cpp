@@ -8,7 +8,8 @@
 //   3. per pixel: bit masks pick the texel (power-of-two bricks and tiles), one compare picks
 //      wall or flat; then the sprites, far to near, copy from pre-rasterised bitmaps where
 //      they are nearer than the column's wall.
-// The AVX-512 kernels and the plain C++ ones compute the same integers, byte for byte.
+// The AVX-512 kernels (and, on AVX2 builds, the AVX2 background kernel) and the plain C++
+// ones compute the same integers, byte for byte.
 #include "generator/renderer.hpp"
 
 #include <algorithm>
@@ -117,10 +118,10 @@ inline uint32_t shade_texel(uint32_t t, uint32_t s) {
   return ((((t & 0xFF00FFu) * s) >> 8) & 0xFF00FFu) | ((((t & 0xFF00u) * s) >> 8) & 0xFF00u);
 }
 
-// ---- plain kernels (the reference; used when AVX-512 is not compiled in) ----
+// ---- plain kernels (the reference; used where no vector kernel is compiled in) ----
 
 // Branch-free, with both the wall's and the flat's colour worked out for every pixel and one
-// chosen, so that the compiler vectorises it (AVX2 builds have no hand-written kernel).
+// chosen, so that the compiler vectorises it where no hand-written kernel is compiled in.
 void background_row_plain(const Scratch& f, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
   const int32_t* __restrict top = f.top.get();
   const int32_t* __restrict bottom = f.bottom.get();
