@@ -5,10 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "tests/reliability_process.hpp"
 #include "train/nn/gemm.hpp"
 
 namespace raygate::train::nn {
@@ -127,30 +129,32 @@ TEST_P(GemmKernels, ResultsDoNotDependOnWhereTheBuffersSit) {
 INSTANTIATE_TEST_SUITE_P(Both, GemmKernels, ::testing::Values(GemmBackend::eigen, GemmBackend::openblas),
                          [](const auto& info) { return std::string(gemm_backend_name(info.param)); });
 
+// Runs raygate with RAYGATE_GEMM set (children inherit the environment).
+reliability::Outcome run_with_gemm(const char* kernel, const std::vector<std::string>& args,
+                                   const reliability::Scratch& scratch) {
+  setenv("RAYGATE_GEMM", kernel, 1);
+  reliability::Outcome o = reliability::run(args, scratch / kernel);
+  unsetenv("RAYGATE_GEMM");
+  return o;
+}
+
 TEST(GemmBackendChoice, ABadOverrideIsOneLineAndNonZero) {
-  const std::string cmd = std::string("RAYGATE_GEMM=mkl ") + RAYGATE_BINARY + " model --model ga 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[256];
-  while (fgets(buf, sizeof buf, p)) out += buf;
-  const int status = pclose(p);
-  EXPECT_NE(status, 0);
-  EXPECT_EQ(out, "raygate: error: RAYGATE_GEMM must be eigen or openblas, not 'mkl'\n");
+  reliability::Scratch s("gemm-override");
+  const reliability::Outcome o = run_with_gemm("mkl", {"model", "--model", "ga"}, s);
+  EXPECT_NE(o.exit_code, 0) << o.describe();
+  EXPECT_EQ(o.out, "");
+  EXPECT_EQ(o.err, "raygate: error: RAYGATE_GEMM must be eigen or openblas, not 'mkl'\n");
 }
 
 TEST(GemmBackendChoice, BenchReportsTheKernelItMeasured) {
+  reliability::Scratch s("gemm-bench");
   for (const char* name : {"eigen", "openblas"}) {
-    const std::string cmd = std::string("RAYGATE_GEMM=") + name + " " + RAYGATE_BINARY +
-                            " bench infer --batch 1 --steps 1 --warmup 0 --height 56 --width 100 --gemm-seconds 0.01"
-                            " --json 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    ASSERT_NE(p, nullptr);
-    std::string out;
-    char buf[4096];
-    while (fgets(buf, sizeof buf, p)) out += buf;
-    EXPECT_EQ(pclose(p), 0) << out;
-    EXPECT_NE(out.find(std::string("\"gemm_backend\":\"") + name + "\""), std::string::npos) << out;
+    const reliability::Outcome o = run_with_gemm(name,
+                                                 {"bench", "infer", "--batch", "1", "--steps", "1", "--warmup", "0",
+                                                  "--height", "56", "--width", "100", "--gemm-seconds", "0.01", "--json"},
+                                                 s);
+    EXPECT_TRUE(o.exited(0)) << o.describe();
+    EXPECT_NE(o.out.find(std::string("\"gemm_backend\":\"") + name + "\""), std::string::npos) << o.out;
   }
 }
 
