@@ -8,8 +8,8 @@
 //   3. per pixel: bit masks pick the texel (power-of-two bricks and tiles), one compare picks
 //      wall or flat; then the sprites, far to near, copy from pre-rasterised bitmaps where
 //      they are nearer than the column's wall.
-// The AVX-512 kernels (and, on AVX2 builds, the AVX2 background kernel) and the plain C++
-// ones compute the same integers, byte for byte.
+// The AVX-512 kernels, the AVX2 ones (the rows only: background, sprites, packing) and the
+// plain C++ ones compute the same integers, byte for byte.
 #include "generator/renderer.hpp"
 
 #include <algorithm>
@@ -26,7 +26,7 @@
 #define RAYGATE_RENDER_AVX512 1
 #elif defined(__AVX2__)
 #include <immintrin.h>
-#define RAYGATE_RENDER_AVX2 1  // the background kernel only; the rest runs the plain kernels
+#define RAYGATE_RENDER_AVX2 1  // the row kernels; the per-column setup runs the plain one
 #endif
 
 #include "generator/sprites.hpp"
@@ -289,7 +289,7 @@ void pack_row_simd(const uint32_t* in, int w, uint8_t* out) {
 #endif
 
 #ifdef RAYGATE_RENDER_AVX2
-// ---- AVX2 background kernel: 8 pixels per step, the plain kernel's integers ----
+// ---- AVX2 row kernels: 8 pixels per step, the plain kernels' integers ----
 
 // Unsigned a < b on 32-bit lanes (AVX2 compares signed only): flip the sign bits.
 inline __m256i less_unsigned(__m256i a, __m256i b) {
@@ -299,6 +299,11 @@ inline __m256i less_unsigned(__m256i a, __m256i b) {
 
 void background_row_avx2(const Scratch& f, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
   const auto load = [](const void* p) { return _mm256_loadu_si256(static_cast<const __m256i*>(p)); };
+  // Local copies: otherwise every store through `out` makes the compiler reload them.
+  const int32_t *top = f.top.get(), *bottom = f.bottom.get(), *v0 = f.v0.get(), *dv = f.dv.get();
+  const int32_t* mortar_threshold = f.mortar_threshold.get();
+  const uint32_t *c0 = f.course[0].get(), *c1 = f.course[1].get(), *c2 = f.course[2].get(), *c3 = f.course[3].get();
+  const uint32_t* mortar = f.mortar.get();
   constexpr int kStep = 8;
   const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   __m256i ix = _mm256_add_epi32(_mm256_set1_epi32(r.ix0), _mm256_mullo_epi32(_mm256_set1_epi32(r.bx), lanes));
@@ -313,26 +318,82 @@ void background_row_avx2(const Scratch& f, const FlatRow& r, int wp, int y, uint
   const __m256i course_bit0 = _mm256_set1_epi32(1u << (kWallFrac + textures::kBrickHeightLog2));
   const __m256i course_bit1 = _mm256_set1_epi32(2u << (kWallFrac + textures::kBrickHeightLog2));
   for (int x = 0; x < wp; x += kStep) {
-    const __m256i a = _mm256_srl_epi32(ix, shift), b = _mm256_srl_epi32(iy, shift);
-    const __m256i tint = _mm256_xor_si256(a, _mm256_xor_si256(_mm256_slli_epi32(b, 1), _mm256_srli_epi32(b, 2)));
-    const __m256i in_grout = _mm256_or_si256(less_unsigned(_mm256_and_si256(ix, low), grout),
-                                             less_unsigned(_mm256_and_si256(iy, low), grout));
-    // vpermd reads the index's low 3 bits: the tint.
-    const __m256i flat = _mm256_blendv_epi8(_mm256_permutevar8x32_epi32(palette_low, tint),
-                                            _mm256_permutevar8x32_epi32(palette_high, tint), in_grout);
-    const __m256i wall = _mm256_andnot_si256(_mm256_cmpgt_epi32(load(f.top.get() + x), yv),
-                                             _mm256_cmpgt_epi32(load(f.bottom.get() + x), yv));
-    const __m256i v = _mm256_add_epi32(load(f.v0.get() + x), _mm256_mullo_epi32(load(f.dv.get() + x), yv));
-    const __m256i b0 = _mm256_cmpeq_epi32(_mm256_and_si256(v, course_bit0), course_bit0);
-    const __m256i b1 = _mm256_cmpeq_epi32(_mm256_and_si256(v, course_bit1), course_bit1);
-    const __m256i c01 = _mm256_blendv_epi8(load(f.course[0].get() + x), load(f.course[1].get() + x), b0);
-    const __m256i c23 = _mm256_blendv_epi8(load(f.course[2].get() + x), load(f.course[3].get() + x), b0);
-    const __m256i is_mortar = less_unsigned(_mm256_and_si256(v, course_low), load(f.mortar_threshold.get() + x));
-    const __m256i brick = _mm256_blendv_epi8(_mm256_blendv_epi8(c01, c23, b1), load(f.mortar.get() + x), is_mortar);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + x), _mm256_blendv_epi8(flat, brick, wall));
+    const __m256i wall = _mm256_andnot_si256(_mm256_cmpgt_epi32(load(top + x), yv),
+                                             _mm256_cmpgt_epi32(load(bottom + x), yv));
+    // Blocks wholly flat or wholly wall (most of them) compute only that.
+    const int wall_lanes = _mm256_movemask_ps(_mm256_castsi256_ps(wall));
+    __m256i colour = _mm256_setzero_si256();
+    if (wall_lanes != 0xFF) {
+      const __m256i a = _mm256_srl_epi32(ix, shift), b = _mm256_srl_epi32(iy, shift);
+      const __m256i tint = _mm256_xor_si256(a, _mm256_xor_si256(_mm256_slli_epi32(b, 1), _mm256_srli_epi32(b, 2)));
+      const __m256i in_grout = _mm256_or_si256(less_unsigned(_mm256_and_si256(ix, low), grout),
+                                               less_unsigned(_mm256_and_si256(iy, low), grout));
+      // vpermd reads the index's low 3 bits: the tint.
+      colour = _mm256_blendv_epi8(_mm256_permutevar8x32_epi32(palette_low, tint),
+                                  _mm256_permutevar8x32_epi32(palette_high, tint), in_grout);
+    }
+    if (wall_lanes) {
+      const __m256i v = _mm256_add_epi32(load(v0 + x), _mm256_mullo_epi32(load(dv + x), yv));
+      const __m256i b0 = _mm256_cmpeq_epi32(_mm256_and_si256(v, course_bit0), course_bit0);
+      const __m256i b1 = _mm256_cmpeq_epi32(_mm256_and_si256(v, course_bit1), course_bit1);
+      const __m256i c01 = _mm256_blendv_epi8(load(c0 + x), load(c1 + x), b0);
+      const __m256i c23 = _mm256_blendv_epi8(load(c2 + x), load(c3 + x), b0);
+      const __m256i is_mortar = less_unsigned(_mm256_and_si256(v, course_low), load(mortar_threshold + x));
+      const __m256i brick = _mm256_blendv_epi8(_mm256_blendv_epi8(c01, c23, b1), load(mortar + x), is_mortar);
+      colour = _mm256_blendv_epi8(colour, brick, wall);
+    }
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + x), colour);
     ix = _mm256_add_epi32(ix, step_x);
     iy = _mm256_add_epi32(iy, step_y);
   }
+}
+
+// Eight columns per step; the visibility words hold 16 columns, so a step reads half of one.
+void sprite_row_avx2(const SpriteDraw& s, const uint32_t* src, uint32_t* out) {
+  constexpr int kStep = 8;
+  const __m256i opaque = _mm256_set1_epi32(kTexelOpaque), bright = _mm256_set1_epi32(kTexelFullbright);
+  const __m256i rb = _mm256_set1_epi32(0xFF00FF), g = _mm256_set1_epi32(0xFF00);
+  const __m256i shade = _mm256_set1_epi32(static_cast<int>(s.shade));
+  const __m256i lane_bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128), seven = _mm256_set1_epi32(7);
+  for (int x = s.x0, step = 0; x < s.x1; x += kStep, ++step) {
+    const int bits = (s.visible[step / 2] >> (step % 2 * kStep)) & 0xFF;
+    if (!bits) continue;
+    const __m256i valid = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(bits), lane_bit), lane_bit);
+    const __m256i c = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s.colmap + x));
+    __m256i t;
+    if (s.narrow) {
+      // The 8 columns read at most 16 consecutive texels: two loads, two permutes, a blend.
+      const int base = s.colmap[x];
+      const __m256i i = _mm256_sub_epi32(c, _mm256_set1_epi32(base));
+      const __m256i lo = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src + base));
+      const __m256i hi = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src + base + kStep));
+      t = _mm256_blendv_epi8(_mm256_permutevar8x32_epi32(lo, i), _mm256_permutevar8x32_epi32(hi, i),
+                             _mm256_cmpgt_epi32(i, seven));
+    } else {
+      t = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), reinterpret_cast<const int*>(src), c, valid, 4);
+    }
+    const __m256i draw = _mm256_and_si256(valid, _mm256_cmpeq_epi32(_mm256_and_si256(t, opaque), opaque));
+    const __m256i lit_rb = _mm256_and_si256(_mm256_srli_epi32(_mm256_mullo_epi32(_mm256_and_si256(t, rb), shade), 8), rb);
+    const __m256i lit_g = _mm256_and_si256(_mm256_srli_epi32(_mm256_mullo_epi32(_mm256_and_si256(t, g), shade), 8), g);
+    const __m256i lit = _mm256_blendv_epi8(_mm256_or_si256(lit_rb, lit_g), t,
+                                           _mm256_cmpeq_epi32(_mm256_and_si256(t, bright), bright));
+    _mm256_maskstore_epi32(reinterpret_cast<int*>(out + x), draw, lit);
+  }
+}
+
+void pack_row_avx2(const uint32_t* in, int w, uint8_t* out) {
+  // Within each 128-bit lane: 4 pixels -> 12 bytes; vpermd joins the two runs into 24.
+  const __m256i bytes = _mm256_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,  //
+                                         0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
+  const __m256i dwords = _mm256_setr_epi32(0, 1, 2, 4, 5, 6, 7, 7);
+  int x = 0;
+  // Full 32-byte stores: the 8 bytes past each block's 24 are rewritten by the next block, and
+  // the last blocks go through the plain kernel so that nothing past the row is touched.
+  for (; x + 11 <= w; x += 8) {
+    const __m256i p = _mm256_shuffle_epi8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(in + x)), bytes);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + 3 * x), _mm256_permutevar8x32_epi32(p, dwords));
+  }
+  pack_row_plain(in + x, w - x, out + 3 * x);
 }
 #endif
 
@@ -671,15 +732,21 @@ struct Renderer::Impl {
         const int tr = std::clamp(static_cast<int>(std::floor((y + 0.5 - s.top) * s.rows_per_texel_inv)), 0,
                                   s.image->height - 1);
         const uint32_t* src = s.image->texels.data() + static_cast<size_t>(tr) * s.image->width;
-#ifdef RAYGATE_RENDER_AVX512
+#if defined(RAYGATE_RENDER_AVX512)
         if (simd) sprite_row_simd(s, src, row);
+        else
+#elif defined(RAYGATE_RENDER_AVX2)
+        if (simd) sprite_row_avx2(s, src, row);
         else
 #endif
           sprite_row_plain(s, src, row);
       }
       uint8_t* dst = rgb + static_cast<size_t>(y) * W * 3;
-#ifdef RAYGATE_RENDER_AVX512
+#if defined(RAYGATE_RENDER_AVX512)
       if (simd) pack_row_simd(row, W, dst);
+      else
+#elif defined(RAYGATE_RENDER_AVX2)
+      if (simd) pack_row_avx2(row, W, dst);
       else
 #endif
         pack_row_plain(row, W, dst);
