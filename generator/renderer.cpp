@@ -8,8 +8,8 @@
 //   3. per pixel: bit masks pick the texel (power-of-two bricks and tiles), one compare picks
 //      wall or flat; then the sprites, far to near, copy from pre-rasterised bitmaps where
 //      they are nearer than the column's wall.
-// The AVX-512 kernels, the AVX2 ones (the rows only: background, sprites, packing) and the
-// plain C++ ones compute the same integers, byte for byte.
+// The AVX-512 kernels, the AVX2 ones and the plain C++ ones compute the same integers, byte
+// for byte.
 #include "generator/renderer.hpp"
 
 #include <algorithm>
@@ -26,7 +26,7 @@
 #define RAYGATE_RENDER_AVX512 1
 #elif defined(__AVX2__)
 #include <immintrin.h>
-#define RAYGATE_RENDER_AVX2 1  // the row kernels; the per-column setup runs the plain one
+#define RAYGATE_RENDER_AVX2 1
 #endif
 
 #include "generator/sprites.hpp"
@@ -421,7 +421,7 @@ inline int brick_tint(int32_t brick, int course, int wall) {
   h *= 0x2C1B3C6Du;
   return static_cast<int>((h >> 13) & 3);
 }
-#ifdef RAYGATE_RENDER_AVX512
+#if defined(RAYGATE_RENDER_AVX512) || defined(RAYGATE_RENDER_AVX2)
 inline __m256i brick_tint(__m256i brick, int course, __m256i wall) {
   __m256i h = _mm256_mullo_epi32(brick, _mm256_set1_epi32(static_cast<int>(0x9E3779B1u)));
   h = _mm256_xor_si256(h, _mm256_set1_epi32(static_cast<int>(static_cast<uint32_t>(course) * 0x85EBCA77u)));
@@ -633,12 +633,117 @@ struct Renderer::Impl {
   }
 #endif
 
-  void columns(const Pose& pose, Scratch& f) const {
-#ifdef RAYGATE_RENDER_AVX512
-    columns_simd(pose, f);
-#else
-    columns_plain(pose, f);
+#ifdef RAYGATE_RENDER_AVX2
+  // The same: the doubles four columns at a time, the palette lookups eight. Every step
+  // is the plain kernel's, in its order (the build does not contract a * b + c).
+  void columns_avx2(const Pose& pose, Scratch& f) const {
+    const double cos_h = std::cos(pose.heading), sin_h = std::sin(pose.heading);
+    const __m256d dir_x = _mm256_set1_pd(cos_h), dir_y = _mm256_set1_pd(sin_h);
+    const __m256d right_x = _mm256_set1_pd(sin_h), right_y = _mm256_set1_pd(-cos_h);
+    const double S = config.room_size;
+    const __m256d zero = _mm256_setzero_pd(), tiny = _mm256_set1_pd(1e-30), sign = _mm256_set1_pd(-0.0);
+    const __m256d east = _mm256_set1_pd(S - pose.x), west = _mm256_set1_pd(-pose.x);
+    const __m256d north = _mm256_set1_pd(S - pose.y), south = _mm256_set1_pd(-pose.y);
+    const __m256d px = _mm256_set1_pd(pose.x), py = _mm256_set1_pd(pose.y);
+    const __m256d near = _mm256_set1_pd(0.01), f_v = _mm256_set1_pd(focal), inv_f = _mm256_set1_pd(inv_focal);
+    const __m256d cy = _mm256_set1_pd(centre_y), above = _mm256_set1_pd(config.wall_height - config.eye_height);
+    const __m256d wall_h = _mm256_set1_pd(config.wall_height), eye = _mm256_set1_pd(config.eye_height);
+    const __m256d half = _mm256_set1_pd(0.5), h_v = _mm256_set1_pd(H), v_first = _mm256_set1_pd(0.5 - centre_y);
+    const __m256d wall_one = _mm256_set1_pd(1 << kWallFrac), nine = _mm256_set1_pd(0.9);
+    const __m256d fixed_min = _mm256_set1_pd(-2.0e9), fixed_max = _mm256_set1_pd(2.0e9);
+    const __m256d mortar_min = _mm256_set1_pd(textures::kMortar), mortar_cap = _mm256_set1_pd(kMortarCap);
+    const __m256d eight = _mm256_set1_pd(8.0), levels_per_unit = _mm256_set1_pd(kLevelSteps);
+    const __m256d brick_w = _mm256_set1_pd(textures::kBrickWidth), inv_brick = _mm256_set1_pd(1.0 / textures::kBrickWidth);
+    const __m256d half_brick = _mm256_set1_pd(textures::kBrickWidth / 2);
+    const __m256d last_level = _mm256_set1_pd(static_cast<double>(level_at32.size() - 1));
+    const __m256i entries = _mm256_set1_epi32(textures::kWallEntries), levels = _mm256_set1_epi32(textures::kLightLevels);
+    const __m256i one = _mm256_set1_epi32(1), two = _mm256_set1_epi32(2), three = _mm256_set1_epi32(3);
+    const __m256i four = _mm256_set1_epi32(4), lane_bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    const int* level_table = level_at32.data();
+    const int* colours = reinterpret_cast<const int*>(wall_table.data());
+    // fixed(v, kWallFrac): clamped, then rounded half away from zero.
+    const auto to_wall_fixed = [&](__m256d v) {
+      const __m256d s = _mm256_min_pd(_mm256_max_pd(_mm256_mul_pd(v, wall_one), fixed_min), fixed_max);
+      return _mm256_cvttpd_epi32(_mm256_add_pd(s, _mm256_or_pd(_mm256_and_pd(s, sign), half)));
+    };
+    const auto first_row = [&](__m256d edge) {
+      return _mm256_cvttpd_epi32(_mm256_ceil_pd(_mm256_min_pd(_mm256_max_pd(_mm256_sub_pd(edge, half), zero), h_v)));
+    };
+    // Two 4-lane double masks as one 8-lane int mask.
+    const auto lanes_of = [&](__m256d low, __m256d high) {
+      const int bits = _mm256_movemask_pd(low) | _mm256_movemask_pd(high) << 4;
+      return _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(bits), lane_bit), lane_bit);
+    };
+    const auto store4 = [](int32_t* p, __m128i v) { _mm_storeu_si128(reinterpret_cast<__m128i*>(p), v); };
+    for (int x = 0; x < Wp; x += 8) {
+      __m256d u[2], mortar_width[2], x_wall[2], rx_pos[2], ry_pos[2];
+      __m128i level_index[2];
+      for (int h = 0; h < 2; ++h) {
+        const int c = x + 4 * h;
+        const __m256d off = _mm256_loadu_pd(column_offset.data() + c);
+        __m256d rx = _mm256_add_pd(dir_x, _mm256_mul_pd(right_x, off));
+        __m256d ry = _mm256_add_pd(dir_y, _mm256_mul_pd(right_y, off));
+        rx = _mm256_blendv_pd(rx, _mm256_max_pd(rx, tiny), _mm256_cmp_pd(rx, zero, _CMP_GE_OQ));
+        ry = _mm256_blendv_pd(ry, _mm256_max_pd(ry, tiny), _mm256_cmp_pd(ry, zero, _CMP_GE_OQ));
+        rx_pos[h] = _mm256_cmp_pd(rx, zero, _CMP_GT_OQ);
+        ry_pos[h] = _mm256_cmp_pd(ry, zero, _CMP_GT_OQ);
+        const __m256d tx = _mm256_div_pd(_mm256_blendv_pd(west, east, rx_pos[h]), rx);
+        const __m256d ty = _mm256_div_pd(_mm256_blendv_pd(south, north, ry_pos[h]), ry);
+        x_wall[h] = _mm256_cmp_pd(tx, ty, _CMP_LT_OQ);
+        const __m256d t = _mm256_max_pd(_mm256_blendv_pd(ty, tx, x_wall[h]), near);
+        _mm256_storeu_pd(f.depth.get() + c, t);
+        u[h] = _mm256_blendv_pd(_mm256_add_pd(px, _mm256_mul_pd(t, rx)), _mm256_add_pd(py, _mm256_mul_pd(t, ry)), x_wall[h]);
+        const __m256d perp = _mm256_andnot_pd(sign, _mm256_blendv_pd(ry, rx, x_wall[h]));
+        const __m256d scale = _mm256_div_pd(f_v, t), step = _mm256_mul_pd(t, inv_f);
+        store4(f.top.get() + c, first_row(_mm256_sub_pd(cy, _mm256_mul_pd(above, scale))));
+        store4(f.bottom.get() + c, first_row(_mm256_add_pd(cy, _mm256_mul_pd(eye, scale))));
+        store4(f.dv.get() + c, to_wall_fixed(step));
+        store4(f.v0.get() + c, to_wall_fixed(_mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(v_first, step), wall_h), eye)));
+        store4(f.mortar_threshold.get() + c,
+               to_wall_fixed(_mm256_min_pd(_mm256_max_pd(_mm256_mul_pd(nine, step), mortar_min), mortar_cap)));
+        mortar_width[h] = _mm256_max_pd(_mm256_mul_pd(nine, _mm256_min_pd(_mm256_div_pd(step, perp), eight)), mortar_min);
+        // Clamped in double before converting: a pose far outside the room must not overflow.
+        level_index[h] = _mm256_cvttpd_epi32(_mm256_min_pd(_mm256_mul_pd(t, levels_per_unit), last_level));
+      }
+      const __m256i is_x_wall = lanes_of(x_wall[0], x_wall[1]);
+      const __m256i level = _mm256_i32gather_epi32(level_table, _mm256_set_m128i(level_index[1], level_index[0]), 4);
+      const __m256i side = _mm256_andnot_si256(is_x_wall, one);
+      // Palette row: (side * levels + level) * entries.
+      const __m256i base = _mm256_mullo_epi32(_mm256_add_epi32(_mm256_mullo_epi32(side, levels), level), entries);
+      const __m256i wall = _mm256_blendv_epi8(_mm256_blendv_epi8(two, three, lanes_of(ry_pos[0], ry_pos[1])),
+                                              _mm256_and_si256(lanes_of(rx_pos[0], rx_pos[1]), one), is_x_wall);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(f.mortar.get() + x),
+                          _mm256_i32gather_epi32(colours, _mm256_add_epi32(base, four), 4));
+      for (int parity = 0; parity < 2; ++parity) {
+        __m256d in_mortar[2];
+        __m128i brick_index[2];
+        for (int h = 0; h < 2; ++h) {
+          const __m256d uu = _mm256_add_pd(u[h], parity ? half_brick : zero);
+          const __m256d brick = _mm256_floor_pd(_mm256_mul_pd(uu, inv_brick));
+          const __m256d in_brick = _mm256_sub_pd(uu, _mm256_mul_pd(brick, brick_w));
+          in_mortar[h] = _mm256_cmp_pd(in_brick, mortar_width[h], _CMP_LT_OQ);
+          brick_index[h] = _mm256_cvttpd_epi32(brick);
+        }
+        const __m256i mortar = lanes_of(in_mortar[0], in_mortar[1]);
+        const __m256i b = _mm256_set_m128i(brick_index[1], brick_index[0]);
+        for (int course = parity; course < 4; course += 2) {
+          const __m256i entry = _mm256_blendv_epi8(brick_tint(b, course, wall), four, mortar);
+          _mm256_storeu_si256(reinterpret_cast<__m256i*>(f.course[course].get() + x),
+                              _mm256_i32gather_epi32(colours, _mm256_add_epi32(base, entry), 4));
+        }
+      }
+    }
+    for (int x = W; x < Wp; ++x) f.top[x] = f.bottom[x] = 0;  // padding: never stored
+  }
 #endif
+
+  void columns(const Pose& pose, Scratch& f) const {
+#if defined(RAYGATE_RENDER_AVX512)
+    return columns_simd(pose, f);  // on both paths, as it always was: it rounds ties to even
+#elif defined(RAYGATE_RENDER_AVX2)
+    if (simd) return columns_avx2(pose, f);
+#endif
+    columns_plain(pose, f);
   }
 
   // Places the episode's objects in view, sorted far to near; returns how many.
