@@ -8,6 +8,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -319,9 +320,19 @@ void ShardWriter::commit() {
   m.write_tables();
   w.check(m.frames.close(), "cannot close /frames");
   w.check(m.file.close(), "cannot close the file (disk full?)");
-  const std::string sync_error = sync_path(m.temp_path, false);
+  // The flush to disk and the read-back check (from the page cache) overlap; both must pass
+  // before the rename.
+  std::string sync_error;
+  std::thread flush([&] { sync_error = sync_path(m.temp_path, false); });
+  VerifyReport report;
+  try {
+    report = verify_shard(m.temp_path, {m.threads, false});
+  } catch (...) {
+    flush.join();
+    throw;
+  }
+  flush.join();
   if (!sync_error.empty()) w.fail("cannot fsync " + m.temp_path + ": " + sync_error);
-  const VerifyReport report = verify_shard(m.temp_path, {m.threads, false});
   if (!report.ok) w.fail("the written file does not verify: " + report.problem);
   if (rename_no_replace(m.temp_path, m.final_path) != 0)
     w.fail(errno == EEXIST ? "appeared while writing (shards are never overwritten)"
