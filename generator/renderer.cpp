@@ -101,6 +101,18 @@ struct FlatRow {
   const uint32_t* palette;   // 16 entries
 };
 
+// The per-column arrays a background row reads, as plain pointers; the row kernels take a
+// copy, so that stores through their `__restrict` output cannot make the compiler reload them.
+struct WallColumns {
+  const int32_t *top, *bottom, *v0, *dv, *mortar_threshold;
+  const uint32_t *c0, *c1, *c2, *c3, *mortar;
+};
+
+WallColumns wall_columns(const Scratch& f) {
+  return {f.top.get(),       f.bottom.get(),    f.v0.get(),        f.dv.get(),        f.mortar_threshold.get(),
+          f.course[0].get(), f.course[1].get(), f.course[2].get(), f.course[3].get(), f.mortar.get()};
+}
+
 // A sprite as placed in this frame.
 struct SpriteDraw {
   double depth = 0;
@@ -122,17 +134,8 @@ inline uint32_t shade_texel(uint32_t t, uint32_t s) {
 
 // Branch-free, with both the wall's and the flat's colour worked out for every pixel and one
 // chosen, so that the compiler vectorises it where no hand-written kernel is compiled in.
-void background_row_plain(const Scratch& f, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
-  const int32_t* __restrict top = f.top.get();
-  const int32_t* __restrict bottom = f.bottom.get();
-  const int32_t* __restrict v0 = f.v0.get();
-  const int32_t* __restrict dv = f.dv.get();
-  const int32_t* __restrict mortar_threshold = f.mortar_threshold.get();
-  const uint32_t* __restrict c0 = f.course[0].get();
-  const uint32_t* __restrict c1 = f.course[1].get();
-  const uint32_t* __restrict c2 = f.course[2].get();
-  const uint32_t* __restrict c3 = f.course[3].get();
-  const uint32_t* __restrict mortar = f.mortar.get();
+void background_row_plain(const WallColumns w, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
+  const auto [top, bottom, v0, dv, mortar_threshold, c0, c1, c2, c3, mortar] = w;
   const uint32_t* __restrict palette = r.palette;
   const uint32_t ix0 = r.ix0, bx = r.bx, iy0 = r.iy0, by = r.by, low_mask = r.low_mask, grout = r.grout;
   const int tile_shift = r.tile_shift;
@@ -205,18 +208,8 @@ struct FlatLanes {
   }
 };
 
-void background_row_simd(const Scratch& f, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
-  // Local copies: the compiler cannot otherwise prove that `out` does not alias them.
-  const int32_t* __restrict top = f.top.get();
-  const int32_t* __restrict bottom = f.bottom.get();
-  const int32_t* __restrict v0 = f.v0.get();
-  const int32_t* __restrict dv = f.dv.get();
-  const int32_t* __restrict mortar_threshold = f.mortar_threshold.get();
-  const uint32_t* __restrict c0 = f.course[0].get();
-  const uint32_t* __restrict c1 = f.course[1].get();
-  const uint32_t* __restrict c2 = f.course[2].get();
-  const uint32_t* __restrict c3 = f.course[3].get();
-  const uint32_t* __restrict mortar = f.mortar.get();
+void background_row_simd(const WallColumns w, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
+  const auto [top, bottom, v0, dv, mortar_threshold, c0, c1, c2, c3, mortar] = w;
   const __m512i yv = _mm512_set1_epi32(y);
   const __m512i course_low = _mm512_set1_epi32((1u << (kWallFrac + textures::kBrickHeightLog2)) - 1);
   const __m512i course_bit0 = _mm512_set1_epi32(1u << (kWallFrac + textures::kBrickHeightLog2));
@@ -297,13 +290,9 @@ inline __m256i less_unsigned(__m256i a, __m256i b) {
   return _mm256_cmpgt_epi32(_mm256_xor_si256(b, sign), _mm256_xor_si256(a, sign));
 }
 
-void background_row_avx2(const Scratch& f, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
+void background_row_avx2(const WallColumns w, const FlatRow& r, int wp, int y, uint32_t* __restrict out) {
   const auto load = [](const void* p) { return _mm256_loadu_si256(static_cast<const __m256i*>(p)); };
-  // Local copies: otherwise every store through `out` makes the compiler reload them.
-  const int32_t *top = f.top.get(), *bottom = f.bottom.get(), *v0 = f.v0.get(), *dv = f.dv.get();
-  const int32_t* mortar_threshold = f.mortar_threshold.get();
-  const uint32_t *c0 = f.course[0].get(), *c1 = f.course[1].get(), *c2 = f.course[2].get(), *c3 = f.course[3].get();
-  const uint32_t* mortar = f.mortar.get();
+  const auto [top, bottom, v0, dv, mortar_threshold, c0, c1, c2, c3, mortar] = w;
   constexpr int kStep = 8;
   const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   __m256i ix = _mm256_add_epi32(_mm256_set1_epi32(r.ix0), _mm256_mullo_epi32(_mm256_set1_epi32(r.bx), lanes));
@@ -857,16 +846,17 @@ struct Renderer::Impl {
         pack_row_plain(row, W, dst);
     };
     uint32_t* row = f.row.get();
+    const WallColumns walls = wall_columns(f);
     for (int y = 0; y < H; ++y) {
       const FlatRow r = flat_row(y);
 #if defined(RAYGATE_RENDER_AVX512)
-      if (simd) background_row_simd(f, r, Wp, y, row);
+      if (simd) background_row_simd(walls, r, Wp, y, row);
       else
 #elif defined(RAYGATE_RENDER_AVX2)
-      if (simd) background_row_avx2(f, r, Wp, y, row);
+      if (simd) background_row_avx2(walls, r, Wp, y, row);
       else
 #endif
-        background_row_plain(f, r, Wp, y, row);
+        background_row_plain(walls, r, Wp, y, row);
       finish_row(y, row);
     }
   }
