@@ -60,6 +60,11 @@ void add_dagger(CLI::App& root) {
       ->capture_default_str()->check(CLI::IsMember({"huber", "ce", "cross-entropy"}));
   cmd->add_flag("--mirror", o.mirror,
                 "Train on states mirrored left-right (turn labels swapped) half of the time; direct oracle only");
+  cmd->add_option("--frame-instructions", o.frame_instructions,
+                  "Instructions shown per training state: the state's own (or --relabel's) and up to N-1 more of the "
+                  "training instructions that pick out one object of its scene, with the oracle's action towards it; "
+                  "the convolutions run once per state (1: one)")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--relabel", o.relabel,
                   "Share of training states shown, per epoch, with another training instruction that picks out one "
                   "object of the scene, labelled with the oracle's action towards that object (0: none)")

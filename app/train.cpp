@@ -56,6 +56,11 @@ void add_train(CLI::App& root) {
   cmd->add_flag("--mirror", o.mirror,
                 "Show each training state mirrored left-right (turn labels swapped) with probability 1/2 per epoch; "
                 "valid for the direct oracle, whose labels are mirror-symmetric");
+  cmd->add_option("--frame-instructions", o.frame_instructions,
+                  "Instructions shown per training state: the state's own (or --relabel's) and up to N-1 more of the "
+                  "training instructions that pick out one object of its scene, with the oracle's action towards it; "
+                  "the convolutions run once per state (1: one)")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--relabel", o.relabel,
                   "Share of training states shown, per epoch, with another training instruction that picks out one "
                   "object of the scene, labelled with the oracle's action towards that object (0: none)")
@@ -105,6 +110,7 @@ void add_train(CLI::App& root) {
       if (!given("--loss")) o.loss = then.loss;
       if (!given("--mirror")) o.mirror = then.mirror;
       if (!given("--relabel")) o.relabel = then.relabel;
+      if (!given("--frame-instructions")) o.frame_instructions = then.frame_instructions;
       if (!given("--previous-action")) o.previous_action = then.previous_action;
       if (!given("--drop-repeats")) o.drop_repeats = then.drop_repeats;
       if (!given("--out")) o.out = o.resume;

@@ -333,6 +333,7 @@ void ExperimentConfig::validate() const {
   check_either("loss", loss, "huber", "cross-entropy");
   if (!(val_fraction >= 0 && val_fraction < 1)) fail("val_fraction must be in [0, 1)");
   if (!(relabel >= 0 && relabel <= 1)) fail("relabel must be in [0, 1]");
+  if (frame_instructions < 1) fail("frame_instructions must be at least 1");
   env.validate();
 }
 
@@ -361,7 +362,8 @@ json ExperimentConfig::to_json() const {
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json},
           {"actions", actions}, {"learner_actions", learner_actions}, {"batch", batch}, {"lr", lr},
           {"lr_end", lr_end}, {"loss", loss},
-          {"mirror", mirror_json}, {"relabel", relabel}, {"previous_action", previous_action},
+          {"mirror", mirror_json}, {"relabel", relabel},
+          {"frame_instructions", frame_instructions}, {"previous_action", previous_action},
           {"drop_repeats", repeats_json}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
@@ -427,7 +429,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   static const std::set<std::string> keys = {
       "name", "description", "algos", "models", "modes", "rounds", "episodes_per_round", "epochs",
       "eval_episodes", "curve_eval_episodes", "seed", "oracle", "actions", "learner_actions", "batch", "lr",
-      "lr_end", "loss", "mirror", "relabel", "previous_action", "drop_repeats", "val_fraction", "env",
+      "lr_end", "loss", "mirror", "relabel", "frame_instructions", "previous_action", "drop_repeats", "val_fraction", "env",
       "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key " + quoted(it.key()));
@@ -457,6 +459,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     read_per_mode<bool>(j, "drop_repeats", c.modes, c.drop_repeats, boolean("drop_repeats"));
     c.val_fraction = j.value("val_fraction", c.val_fraction);
     c.relabel = j.value("relabel", c.relabel);
+    c.frame_instructions = integer_key(j, "frame_instructions", c.frame_instructions);
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("experiment config: ") + e.what());
   }

@@ -100,6 +100,7 @@ struct ExperimentConfig {
   std::string loss = "huber";
   PerMode<bool> mirror{false};    // mirrored training states (direct oracle only)
   double relabel = 0;             // share of training states relabelled with other objects
+  int frame_instructions = 1;     // instructions per training frame (TrainOptions::frame_instructions)
   bool previous_action = false;   // networks that also read the previous action
   PerMode<bool> drop_repeats{false};  // train on each distinct state of an episode once
   double val_fraction = 0.05;     // episodes held out of each round's training (validation line)

@@ -80,6 +80,7 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   o.loss = train::parse_loss_kind(c.loss);
   o.mirror = c.mirror.for_mode(mode);
   o.relabel = c.relabel;
+  o.frame_instructions = c.frame_instructions;
   o.previous_action = c.previous_action;
   o.drop_repeats = c.drop_repeats.for_mode(mode);
   o.learner_actions = train::parse_action_choice(c.learner_actions);

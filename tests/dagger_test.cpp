@@ -259,6 +259,25 @@ TEST_F(DaggerTest, RelabelReachesEveryRoundsTraining) {
   EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
+// Several instructions per training frame reach every round's training and the run's record.
+TEST_F(DaggerTest, FrameInstructionsReachEveryRoundsTraining) {
+  DaggerOptions o = tiny(ImitationAlgo::dagger, path("frame-instructions"));
+  o.rounds = 2;
+  o.frame_instructions = 3;
+  const DaggerResult r = run_dagger(o);
+  ASSERT_EQ(r.rounds.size(), 2u);
+  for (const RoundRecord& rec : r.rounds)
+    EXPECT_EQ(json::parse(load_checkpoint_header(rec.checkpoint).train_config_json).at("frame_instructions"), 3)
+        << rec.checkpoint;
+  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["frame_instructions"], 3);
+  EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("frame_instructions"))
+      << "absent when unused, so earlier run folders still resume";
+  o.frame_instructions = 2;
+  EXPECT_THROW(run_dagger(o), std::exception);
+  o.frame_instructions = 0;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
 // The previous-action network and the falling learning rate through the loop: every round
 // trains with them (the network's learner acts in the later rounds' rollouts), and a run
 // folder refuses to resume with an option changed.

@@ -253,6 +253,43 @@ TEST(Model, BatchEqualsSeparateSamplesAndLayoutsAgree) {
   for (int i = 0; i < 9; ++i) EXPECT_EQ(net.probabilities()[i], batched[i]);
 }
 
+// Samples that share a frame (frame_of) are the same as the frame given once per sample:
+// the same outputs, and the convolutions' gradient is the sum over the frame's samples.
+TEST(Model, SharedFramesEqualRepeatedFrames) {
+  for (ModelKind kind : {ModelKind::gated_attention, ModelKind::concat}) {
+    Network<double> shared(small_config(kind), 9), repeated(small_config(kind), 9);
+    const auto& c = shared.config();
+    const size_t n = 3 * c.height * c.width;
+    const auto two = random_frames<double>(c, 2, 10);
+    // Samples 0 and 2 show frame 1, sample 1 shows frame 0.
+    const std::vector<int> frame_of{1, 0, 1};
+    std::vector<double> copies;
+    for (int f : frame_of) copies.insert(copies.end(), two.begin() + f * n, two.begin() + (f + 1) * n);
+    shared.zero_grad();
+    repeated.zero_grad();
+    shared.forward(two.data(), kInstructions, FrameLayout::chw, nullptr, frame_of);
+    repeated.forward(copies.data(), kInstructions);
+    EXPECT_EQ(shared.frames(), 2);
+    EXPECT_EQ(repeated.frames(), 3);
+    for (int i = 0; i < 9; ++i) EXPECT_NEAR(shared.logits()[i], repeated.logits()[i], 1e-12);
+    const double ls = shared.backward(kActions.data(), LossKind::cross_entropy);
+    const double lr = repeated.backward(kActions.data(), LossKind::cross_entropy);
+    EXPECT_NEAR(ls, lr, 1e-12);
+    const auto ps = shared.parameters(), pr = repeated.parameters();
+    for (size_t k = 0; k < ps.size(); ++k) {
+      double scale = 0;
+      for (double g : pr[k]->grad) scale = std::max(scale, std::fabs(g));
+      ASSERT_GT(scale, 0) << ps[k]->name;
+      for (size_t i = 0; i < ps[k]->grad.size(); ++i)
+        ASSERT_NEAR(ps[k]->grad[i], pr[k]->grad[i], 1e-10 * scale) << model_kind_name(kind) << " " << ps[k]->name;
+    }
+  }
+  Network<double> net(small_config(ModelKind::gated_attention), 9);
+  const auto two = random_frames<double>(net.config(), 2, 10);
+  EXPECT_THROW(net.forward(two.data(), kInstructions, FrameLayout::chw, nullptr, {0, 1}), std::runtime_error);
+  EXPECT_THROW(net.forward(two.data(), kInstructions, FrameLayout::chw, nullptr, {0, -1, 1}), std::runtime_error);
+}
+
 TEST(Model, FloatMatchesDouble) {
   const ModelConfig c = small_config(ModelKind::concat);
   Model f(c, 8);

@@ -167,6 +167,67 @@ TEST_F(RelabelTest, BatchesShowThePlannedChoice) {
   EXPECT_EQ(i, states.size());
 }
 
+// More instructions per frame: each state's frame appears once in the batch, followed by
+// samples for the planned choice and distinct extra ones, each with its own label.
+TEST_F(RelabelTest, BatchesShowExtraChoicesWithTheSameFrame) {
+  const Catalog& catalog = Catalog::standard();
+  const train::TrainingData data({shard(Mode::Easy, 8)});
+  const train::Relabels relabels(data, 1);
+  const auto states = data.all_states();
+  const auto plan = train::relabel_plan(relabels, states, 0.5, 5, 0);
+  const int extra = 3;
+  const auto more = train::extra_choices(relabels, states, plan, extra, 5, 0);
+  ASSERT_EQ(more.size(), states.size() * extra);
+  EXPECT_EQ(more, train::extra_choices(relabels, states, plan, extra, 5, 0)) << "seeded by (seed, epoch) only";
+  EXPECT_NE(more, train::extra_choices(relabels, states, plan, extra, 5, 1));
+  size_t drawn = 0, possible = 0;
+  for (size_t i = 0; i < states.size(); ++i) {
+    std::set<uint32_t> seen{plan[i]};
+    const size_t n = relabels.choices(states[i]).size();
+    possible += std::min<size_t>(extra, n - 1);
+    for (int k = 0; k < extra; ++k) {
+      const uint32_t c = more[i * extra + k];
+      if (c == train::kNoChoice) continue;
+      ASSERT_LT(c, n);
+      EXPECT_TRUE(seen.insert(c).second) << "state " << i << " shows choice " << c << " twice";
+      ++drawn;
+    }
+  }
+  EXPECT_EQ(drawn, possible) << "as many extra choices as each state has, up to the number asked for";
+
+  std::vector<uint8_t> mirrored(states.size(), 0);
+  for (size_t i = 0; i < states.size(); i += 2) mirrored[i] = 1;
+  train::BatchStream stream(data, states, 4, true, train::FrameLayout::hwc, mirrored, &relabels, plan, extra, more);
+  train::BatchStream single(data, states, 4, false, train::FrameLayout::hwc, mirrored, &relabels, plan);
+  train::Batch b, one;
+  size_t i = 0;
+  while (stream.next(b)) {
+    ASSERT_TRUE(single.next(one));
+    ASSERT_EQ(b.frames, one.size);
+    EXPECT_EQ(b.images, one.images) << "each frame once, as without extra choices";
+    ASSERT_EQ(b.frame_of.size(), static_cast<size_t>(b.size));
+    int row = 0;
+    for (int f = 0; f < b.frames; ++f, ++i) {
+      std::vector<uint32_t> shown{plan[i]};
+      for (int k = 0; k < extra; ++k)
+        if (more[i * extra + k] != train::kNoChoice) shown.push_back(more[i * extra + k]);
+      for (uint32_t choice : shown) {
+        ASSERT_LT(row, b.size);
+        const auto& c = relabels.choices(states[i])[choice];
+        EXPECT_EQ(b.frame_of[row], f);
+        EXPECT_EQ(b.states[row], states[i]);
+        EXPECT_EQ(b.labels[row], mirrored[i] ? train::mirror_label(c.label) : c.label);
+        EXPECT_EQ(b.tokens[row], catalog.instruction(c.instruction_id).tokens);
+        ++row;
+      }
+    }
+    EXPECT_EQ(row, b.size);
+  }
+  EXPECT_EQ(i, states.size());
+  EXPECT_THROW(train::BatchStream(data, states, 4, false, train::FrameLayout::hwc, {}, &relabels, plan, extra, {}),
+               std::invalid_argument);
+}
+
 TEST_F(RelabelTest, ShardsWithoutAWorldAreRefusedByName) {
   const std::string dir = path("synthetic");
   bench::write_synthetic_shard(dir, "synthetic", bench::SyntheticDataOptions{3, 3, 45, 80, 1});
@@ -183,6 +244,8 @@ TEST_F(RelabelTest, TheTrainerRecordsAndResumesTheOption) {
   train::TrainOptions o;
   o.relabel = 0.5;
   EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).relabel, 0.5);
+  o.frame_instructions = 3;
+  EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).frame_instructions, 3);
   o.data = {shard(Mode::Easy, 10)};
   o.out = path("a.h5");
   o.epochs = 1;
@@ -203,6 +266,16 @@ TEST_F(RelabelTest, TheTrainerRecordsAndResumesTheOption) {
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("--relabel"), std::string::npos) << e.what();
   }
+  resume.relabel = o.relabel;
+  resume.frame_instructions = 2;
+  try {
+    train::train(resume);
+    FAIL() << "resumed with another number of instructions per frame";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("--frame-instructions"), std::string::npos) << e.what();
+  }
+  resume.frame_instructions = o.frame_instructions;
+  EXPECT_EQ(train::train(resume).epochs_done, 2) << "the same options resume";
 }
 
 }  // namespace

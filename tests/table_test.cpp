@@ -231,6 +231,13 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).relabel, 0);
   EXPECT_THROW(ExperimentConfig::from_json({{"relabel", 1.5}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"relabel", "half"}}), std::invalid_argument);
+  EXPECT_EQ(ExperimentConfig::from_json({{"frame_instructions", 4}}).frame_instructions, 4);
+  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).frame_instructions, 1);
+  EXPECT_THROW(ExperimentConfig::from_json({{"frame_instructions", 0}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"frame_instructions", 2.5}}), std::invalid_argument);
+  EXPECT_EQ(cell_options(ExperimentConfig::from_json({{"frame_instructions", 4}}), "dagger", "ga", "easy", "run", 2,
+                         false).frame_instructions,
+            4);
   EXPECT_TRUE(ExperimentConfig::from_json({{"previous_action", true}}).previous_action);
   EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).previous_action);
   EXPECT_THROW(ExperimentConfig::from_json({{"previous_action", 1}}), std::invalid_argument);

@@ -172,12 +172,14 @@ void frame_to_float(const uint8_t* hwc, size_t n, float* out) {
 
 BatchStream::BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch,
                          FrameLayout layout, std::vector<uint8_t> mirrored, const Relabels* relabels,
-                         std::vector<uint32_t> relabel_choice)
+                         std::vector<uint32_t> relabel_choice, int extra, std::vector<uint32_t> extra_choice)
     : data_(data),
       states_(std::move(states)),
       mirrored_(std::move(mirrored)),
       relabels_(relabels),
       relabel_choice_(std::move(relabel_choice)),
+      extra_(extra),
+      extra_choice_(std::move(extra_choice)),
       batch_size_(batch_size),
       layout_(layout),
       prefetch_(prefetch) {
@@ -188,6 +190,11 @@ BatchStream::BatchStream(const TrainingData& data, std::vector<StateRef> states,
   if (relabels_ && relabel_choice_.size() != states_.size())
     throw std::invalid_argument("relabel draws: " + std::to_string(relabel_choice_.size()) + " for " +
                                 std::to_string(states_.size()) + " states");
+  if (extra_ < 0 || (extra_ > 0 && !relabels_))
+    throw std::invalid_argument("more choices per frame need the relabelled choices");
+  if (extra_choice_.size() != states_.size() * static_cast<size_t>(extra_))
+    throw std::invalid_argument("extra choices: " + std::to_string(extra_choice_.size()) + " for " +
+                                std::to_string(states_.size()) + " states x " + std::to_string(extra_));
   if (prefetch_ && num_batches() > 0) worker_ = std::thread([this] { produce(); });
 }
 
@@ -209,21 +216,23 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
   const size_t end = std::min(states_.size(), begin + batch_size_);
   const int h = data_.height(), w = data_.width();
   const size_t frame_bytes = static_cast<size_t>(h) * w * 3;
-  b.size = static_cast<int>(end - begin);
+  b.frames = static_cast<int>(end - begin);
   b.height = h;
   b.width = w;
   b.layout = layout_;
-  b.images.resize(static_cast<size_t>(b.size) * 3 * h * w);
-  b.tokens.resize(b.size);
-  b.labels.resize(b.size);
-  b.previous.resize(b.size);
-  b.states.assign(states_.begin() + begin, states_.begin() + end);
+  b.images.resize(static_cast<size_t>(b.frames) * 3 * h * w);
+  b.tokens.clear();
+  b.labels.clear();
+  b.previous.clear();
+  b.states.clear();
+  b.frame_of.clear();
   std::vector<uint8_t> frame(frame_bytes);
-  for (int i = 0; i < b.size; ++i) {
-    const StateRef ref = b.states[i];
+  for (int i = 0; i < b.frames; ++i) {
+    const size_t at = begin + i;
+    const StateRef ref = states_[at];
     const auto& shard = data_.shards()[ref.shard];
     shard.read_frame(ref.row, frame.data());
-    const bool mirrored = !mirrored_.empty() && mirrored_[begin + i];
+    const bool mirrored = !mirrored_.empty() && mirrored_[at];
     if (mirrored) mirror_frame(frame.data(), h, w);
     float* image = b.images.data() + static_cast<size_t>(i) * frame_bytes;
     if (layout_ == FrameLayout::chw) frame_to_chw(frame.data(), h, w, image);
@@ -232,19 +241,29 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
     if (step.oracle_action > 2)
       throw dataset::DatasetError(shard.path() + ": step " + std::to_string(ref.row) + " has oracle action " +
                                   std::to_string(step.oracle_action));
-    int label = step.oracle_action;
+    const int previous = previous_action_at(shard, ref.row);
+    // One sample per choice shown with this frame: the plan's, then any extra ones.
+    auto add = [&](const std::vector<int>& tokens, int label) {
+      b.tokens.push_back(tokens);
+      b.labels.push_back(mirrored ? mirror_label(label) : label);
+      b.previous.push_back(mirrored ? mirror_label(previous) : previous);
+      b.states.push_back(ref);
+      if (extra_ > 0) b.frame_of.push_back(i);
+    };
+    auto add_choice = [&](uint32_t choice) {
+      const RelabelChoice& c = relabels_->choices(ref).at(choice);
+      add(Catalog::standard().instruction(c.instruction_id).tokens, c.label);
+    };
     if (relabels_) {
-      const RelabelChoice& c = relabels_->choices(ref).at(relabel_choice_[begin + i]);
-      label = c.label;
-      b.tokens[i] = Catalog::standard().instruction(c.instruction_id).tokens;
+      add_choice(relabel_choice_[at]);
+      for (int k = 0; k < extra_; ++k)
+        if (const uint32_t c = extra_choice_[at * extra_ + k]; c != kNoChoice) add_choice(c);
     } else {
       const auto& tokens = data_.episode(ref).tokens;
-      b.tokens[i].assign(tokens.begin(), tokens.end());
+      add(std::vector<int>(tokens.begin(), tokens.end()), step.oracle_action);
     }
-    b.labels[i] = mirrored ? mirror_label(label) : label;
-    const int previous = previous_action_at(shard, ref.row);
-    b.previous[i] = mirrored ? mirror_label(previous) : previous;
   }
+  b.size = static_cast<int>(b.labels.size());
 }
 
 void BatchStream::produce() {

@@ -84,10 +84,14 @@ int previous_action_at(const dataset::ShardReader& shard, uint32_t row);
 
 // One minibatch, ready for the networks.
 struct Batch {
-  int size = 0;
+  int size = 0;                            // samples
+  int frames = 0;                          // frames in `images` (= size unless frames are shared)
   int height = 0, width = 0;
   FrameLayout layout = FrameLayout::hwc;
-  std::vector<float> images;               // pixels / 255: [size, H, W, 3] (hwc) or [size, 3, H, W] (chw)
+  std::vector<float> images;               // pixels / 255: [frames, H, W, 3] (hwc) or [frames, 3, H, W] (chw)
+  // [size]: the frame each sample shows (Network::forward's frame_of); empty when sample i
+  // shows frame i.
+  std::vector<int> frame_of;
   std::vector<std::vector<int>> tokens;    // [size][words]: the episode's instruction
   std::vector<int> labels;                 // [size]: the oracle's action (0 left, 1 right, 2 forward)
   // [size]: the action taken before the state (previous_action_index: 3 at an episode's
@@ -112,9 +116,14 @@ class BatchStream {
   // (frame flipped left-right, turn labels swapped; see mirror_frame). `relabels`, when
   // given, comes with one choice per state (relabel_plan): state i is shown with the
   // instruction and label of its choice relabel_choice[i] (0: the recorded ones).
+  // `extra` > 0 (with relabels) shows each state's frame with up to `extra` more choices,
+  // extra_choice[i * extra + k] (kNoChoice: none), as further samples of the same frame
+  // (Batch::frame_of): a batch then holds batch_size frames and up to (1 + extra) times
+  // as many samples.
   BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch = true,
               FrameLayout layout = FrameLayout::hwc, std::vector<uint8_t> mirrored = {},
-              const Relabels* relabels = nullptr, std::vector<uint32_t> relabel_choice = {});
+              const Relabels* relabels = nullptr, std::vector<uint32_t> relabel_choice = {}, int extra = 0,
+              std::vector<uint32_t> extra_choice = {});
   ~BatchStream();
   BatchStream(const BatchStream&) = delete;
   BatchStream& operator=(const BatchStream&) = delete;
@@ -133,6 +142,8 @@ class BatchStream {
   std::vector<uint8_t> mirrored_;  // empty, or one flag per state
   const Relabels* relabels_;       // null, or the choices shown by relabel_choice_
   std::vector<uint32_t> relabel_choice_;
+  int extra_;                              // more choices per frame (0: one sample per frame)
+  std::vector<uint32_t> extra_choice_;     // [states * extra_]
   int batch_size_;
   FrameLayout layout_;
   size_t next_index_ = 0;  // next batch handed out

@@ -139,6 +139,7 @@ void DaggerOptions::validate() const {
   require(!mirror || oracle == "direct",
           "--mirror needs the direct oracle: the scan oracle always turns left to search, which a mirror would contradict");
   require(std::isfinite(relabel) && relabel >= 0 && relabel <= 1, "--relabel must be in [0, 1]");
+  require(frame_instructions >= 1, "--frame-instructions must be at least 1");
   require(threads >= 0, "--threads must be at least 0 (0: every core)");
   require(!out_dir.empty(), "no run folder given (--out)");
   env.validate();
@@ -151,6 +152,7 @@ json DaggerOptions::to_json() const {
           {"loss", loss_kind_name(loss)}, {"mirror", mirror}, {"val_fraction", val_fraction}};
   // Recorded only when used, so that run folders of earlier versions still resume.
   if (relabel > 0) j["relabel"] = relabel;
+  if (frame_instructions > 1) j["frame_instructions"] = frame_instructions;
   if (previous_action) j["previous_action"] = true;
   if (lr_end > 0) j["lr_end"] = lr_end;
   if (drop_repeats) j["drop_repeats"] = true;
@@ -301,6 +303,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
       t.loss = o.loss;
       t.mirror = o.mirror;
       t.relabel = o.relabel;
+      t.frame_instructions = o.frame_instructions;
       t.previous_action = o.previous_action;
       t.drop_repeats = o.drop_repeats;
       t.val_fraction = o.val_fraction;

@@ -56,6 +56,7 @@ struct DaggerOptions {
   LossKind loss = LossKind::huber;
   bool mirror = false;             // mirrored training states (TrainOptions::mirror); direct oracle only
   double relabel = 0;              // share of training states relabelled (TrainOptions::relabel)
+  int frame_instructions = 1;      // instructions per training frame (TrainOptions::frame_instructions)
   bool previous_action = false;    // the network also reads the previous action (TrainOptions)
   bool drop_repeats = false;       // train on each distinct state of an episode once (TrainOptions)
   // How the learner acts in its share of the steps. sample: as the table evaluates it, so that

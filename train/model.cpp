@@ -203,13 +203,17 @@ void Network<T>::zero_grad() {
 }
 
 template <class T>
-void Network<T>::reserve(int batch) {
+void Network<T>::reserve(int frames, int batch) {
+  if (frames > frame_capacity_) {
+    const size_t F = static_cast<size_t>(frames);
+    frames_hwc_.resize(F * conv1_.shape().in_size());
+    a1_.resize(F * conv1_.shape().out_size());
+    a2_.resize(F * conv2_.shape().out_size());
+    a3_.resize(F * conv3_.shape().out_size());
+    frame_capacity_ = frames;
+  }
   if (batch <= capacity_) return;
   const size_t B = static_cast<size_t>(batch);
-  frames_hwc_.resize(B * conv1_.shape().in_size());
-  a1_.resize(B * conv1_.shape().out_size());
-  a2_.resize(B * conv2_.shape().out_size());
-  a3_.resize(B * conv3_.shape().out_size());
   features_.resize(B * feature_size());
   attention_logits_.resize(B * kAttention);
   attention_gates_.resize(B * kAttention);
@@ -259,20 +263,33 @@ void Network<T>::encode_instructions(const std::vector<std::vector<int>>& instru
 
 template <class T>
 void Network<T>::forward(const T* frames, const std::vector<std::vector<int>>& instructions, FrameLayout layout,
-                         const int* previous) {
+                         const int* previous, const std::vector<int>& frame_of) {
   const int B = static_cast<int>(instructions.size());
   if (B < 1) throw std::runtime_error("forward of an empty batch");
   if (!frames) throw std::runtime_error("forward without frames");
   if (config_.previous_action && !previous) throw std::runtime_error("this model needs the previous actions");
-  reserve(B);
+  int F = B;  // frames through the convolutions
+  if (!frame_of.empty()) {
+    if (static_cast<int>(frame_of.size()) != B)
+      throw std::runtime_error("frame_of has " + std::to_string(frame_of.size()) + " entries for " +
+                               std::to_string(B) + " samples");
+    F = 0;
+    for (int f : frame_of) {
+      if (f < 0 || f >= B) throw std::runtime_error("frame_of names frame " + std::to_string(f));
+      F = std::max(F, f + 1);
+    }
+  }
+  reserve(F, B);
   batch_ = B;
+  frames_ = F;
+  frame_of_ = frame_of;
   encode_instructions(instructions);  // first: an unknown word fails before the heavy work
 
   const int Hh = config_.height, Ww = config_.width, HW = Hh * Ww;
   if (layout == FrameLayout::chw) {
     T* dst = frames_hwc_.data();
 #pragma omp parallel for schedule(static)
-    for (int b = 0; b < B; ++b)
+    for (int b = 0; b < F; ++b)
       for (int p = 0; p < HW; ++p)
         for (int c = 0; c < 3; ++c)
           dst[(static_cast<size_t>(b) * HW + p) * 3 + c] = frames[(static_cast<size_t>(b) * 3 + c) * HW + p];
@@ -280,11 +297,19 @@ void Network<T>::forward(const T* frames, const std::vector<std::vector<int>>& i
   } else {
     input_ = frames;
   }
-  conv1_.forward(input_, a1_.data(), B);
-  conv2_.forward(a1_.data(), a2_.data(), B);
-  conv3_.forward(a2_.data(), a3_.data(), B);
-  const int P3 = conv3_.shape().positions(), C3 = conv3_.shape().out_channels, F = feature_size();
-  nn::Flatten::forward(a3_.data(), features_.data(), B, P3, C3);
+  conv1_.forward(input_, a1_.data(), F);
+  conv2_.forward(a1_.data(), a2_.data(), F);
+  conv3_.forward(a2_.data(), a3_.data(), F);
+  const int P3 = conv3_.shape().positions(), C3 = conv3_.shape().out_channels, N = feature_size();
+  if (frame_of_.empty()) {
+    nn::Flatten::forward(a3_.data(), features_.data(), B, P3, C3);
+  } else {  // each sample gets a copy of its frame's features
+    frame_features_.resize(static_cast<size_t>(F) * N);
+    nn::Flatten::forward(a3_.data(), frame_features_.data(), F, P3, C3);
+    for (int b = 0; b < B; ++b)
+      std::copy_n(frame_features_.data() + static_cast<size_t>(frame_of_[b]) * N, N,
+                  features_.data() + static_cast<size_t>(b) * N);
+  }
 
   // Without the previous-action input the head is fc's input itself.
   T* head = config_.previous_action ? head_.data() : joined_.data();
@@ -293,7 +318,7 @@ void Network<T>::forward(const T* frames, const std::vector<std::vector<int>>& i
     nn::Sigmoid::forward(attention_logits_.data(), attention_gates_.data(), static_cast<size_t>(B) * kAttention);
     nn::GatedAttention::forward(features_.data(), attention_gates_.data(), head, B, C3, P3);
   } else {
-    nn::Concat::forward(features_.data(), F, instruction_.data(), config_.hidden, head, B);
+    nn::Concat::forward(features_.data(), N, instruction_.data(), config_.hidden, head, B);
   }
   if (config_.previous_action) {
     std::fill(previous_.begin(), previous_.begin() + static_cast<size_t>(B) * kPreviousActionInputs, T(0));
@@ -341,15 +366,15 @@ void zeroed(std::vector<T>& v, size_t n) {
 template <class T>
 void Network<T>::backward_logits(const T* d_logits) {
   if (batch_ < 1) throw std::runtime_error("backward before forward");
-  const int B = batch_;
-  const size_t Bs = static_cast<size_t>(B);
+  const int B = batch_, Fr = frames_;
+  const size_t Bs = static_cast<size_t>(B), Fs = static_cast<size_t>(Fr);
   zeroed(d_hidden_, Bs * config_.fc);
   zeroed(d_joined_, Bs * fc_.in());
   zeroed(d_features_, Bs * feature_size());
   zeroed(d_instruction_, Bs * config_.hidden);
-  zeroed(d_a3_, Bs * conv3_.shape().out_size());
-  zeroed(d_a2_, Bs * conv2_.shape().out_size());
-  zeroed(d_a1_, Bs * conv1_.shape().out_size());
+  zeroed(d_a3_, Fs * conv3_.shape().out_size());
+  zeroed(d_a2_, Fs * conv2_.shape().out_size());
+  zeroed(d_a1_, Fs * conv1_.shape().out_size());
 
   policy_.backward(hidden_.data(), logits_.data(), d_logits, d_hidden_.data(), B);
   fc_.backward(joined_.data(), hidden_.data(), d_hidden_.data(), d_joined_.data(), B);
@@ -373,10 +398,20 @@ void Network<T>::backward_logits(const T* d_logits) {
   } else {
     nn::Concat::backward(d_head, d_features_.data(), F, d_instruction_.data(), config_.hidden, B);
   }
-  nn::Flatten::backward(d_features_.data(), d_a3_.data(), B, P3, C3);
-  conv3_.backward(a2_.data(), a3_.data(), d_a3_.data(), d_a2_.data(), B);
-  conv2_.backward(a1_.data(), a2_.data(), d_a2_.data(), d_a1_.data(), B);
-  conv1_.backward(input_, a1_.data(), d_a1_.data(), nullptr, B);  // no gradient for the frames
+  if (frame_of_.empty()) {
+    nn::Flatten::backward(d_features_.data(), d_a3_.data(), B, P3, C3);
+  } else {  // a frame's gradient is the sum over the samples that show it
+    zeroed(d_frame_features_, Fs * F);
+    for (int b = 0; b < B; ++b) {
+      const T* from = d_features_.data() + static_cast<size_t>(b) * F;
+      T* to = d_frame_features_.data() + static_cast<size_t>(frame_of_[b]) * F;
+      for (int j = 0; j < F; ++j) to[j] += from[j];
+    }
+    nn::Flatten::backward(d_frame_features_.data(), d_a3_.data(), Fr, P3, C3);
+  }
+  conv3_.backward(a2_.data(), a3_.data(), d_a3_.data(), d_a2_.data(), Fr);
+  conv2_.backward(a1_.data(), a2_.data(), d_a2_.data(), d_a1_.data(), Fr);
+  conv1_.backward(input_, a1_.data(), d_a1_.data(), nullptr, Fr);  // no gradient for the frames
 
   // The instruction gradients onto each distinct instruction's last state (in sample order),
   // then BPTT for all of them at once.

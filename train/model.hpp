@@ -87,9 +87,15 @@ class Network {
   // (with hwc the frames are read again by backward: keep them alive until then).
   // previous: [B] previous_action_index values, required when config().previous_action
   // and ignored otherwise.
+  // frame_of, when not empty, has one entry per sample: the frame (index into `frames`) it
+  // shows, so that several instructions can share one frame. The convolutions then run once
+  // per frame and their gradient is the sum over the frame's samples: the frame's
+  // instructions cost little more than one (fc and the heads per sample).
   void forward(const T* frames, const std::vector<std::vector<int>>& instructions,
-               FrameLayout layout = FrameLayout::chw, const int* previous = nullptr);
+               FrameLayout layout = FrameLayout::chw, const int* previous = nullptr,
+               const std::vector<int>& frame_of = {});
   int batch() const { return batch_; }
+  int frames() const { return frames_; }  // frames through the convolutions in the last forward
   const T* logits() const { return logits_.data(); }              // [B, actions]
   const T* probabilities() const { return probabilities_.data(); }  // [B, actions]
   const T* attention() const;  // GA: [B, 64] sigmoid gates; Concat: nullptr
@@ -102,7 +108,7 @@ class Network {
   void zero_grad();
 
  private:
-  void reserve(int batch);
+  void reserve(int frames, int batch);
   void encode_instructions(const std::vector<std::vector<int>>& instructions);
 
   ModelConfig config_;
@@ -113,10 +119,13 @@ class Network {
   nn::Linear<T> fc_, policy_;
 
   int batch_ = 0, capacity_ = 0;
+  int frames_ = 0, frame_capacity_ = 0;
+  std::vector<int> frame_of_;    // [B] sample -> frame; empty: sample b shows frame b
   const T* input_ = nullptr;     // [B,H,W,3] used by conv1 (either frames_hwc_ or the caller's)
   std::vector<T> frames_hwc_;    // [B,H,W,3]
   std::vector<T> a1_, a2_, a3_;  // conv outputs, channels-last
-  std::vector<T> features_;      // [B, C, P] flattened conv3 output
+  std::vector<T> frame_features_;  // [frames, C, P] flattened conv3 output, when frames are shared
+  std::vector<T> features_;      // [B, C, P] flattened conv3 output of each sample's frame
   std::vector<T> attention_logits_, attention_gates_;  // [B, 64]
   std::vector<T> head_;          // GA product or Concat join: [B, 8704] or [B, 8960]
   std::vector<T> previous_;      // [B, 4] one-hot previous actions (previous_action only)
@@ -128,7 +137,7 @@ class Network {
   std::vector<int> tokens_, lengths_, last_;  // distinct ones' words one after another; lengths; last rows
   std::vector<T> words_, states_, caches_;    // those rows' [N,E], [N,H], [N,4H]
   // Gradients of the activations (same shapes as above).
-  std::vector<T> d_a1_, d_a2_, d_a3_, d_features_, d_head_, d_gates_, d_attention_logits_, d_joined_, d_hidden_,
+  std::vector<T> d_a1_, d_a2_, d_a3_, d_frame_features_, d_features_, d_head_, d_gates_, d_attention_logits_, d_joined_, d_hidden_,
       d_logits_, d_probabilities_, d_instruction_, d_states_, d_words_;
 };
 

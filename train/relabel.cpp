@@ -1,6 +1,8 @@
 #include "train/relabel.hpp"
 
+#include <algorithm>
 #include <array>
+#include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
@@ -159,6 +161,28 @@ std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<S
     if (relabel && others > 0) plan[i] = static_cast<uint32_t>(1 + pick);
   }
   return plan;
+}
+
+std::vector<uint32_t> extra_choices(const Relabels& relabels, const std::vector<StateRef>& states,
+                                    const std::vector<uint32_t>& plan, int extra, uint64_t seed, int epoch) {
+  if (plan.size() != states.size()) throw std::invalid_argument("extra_choices: one plan entry per state");
+  Random rng = epoch_random(seed, 0x6578747261ull, epoch);  // "extra"
+  const size_t per = static_cast<size_t>(std::max(extra, 0));
+  std::vector<uint32_t> out(states.size() * per, kNoChoice);
+  std::vector<uint32_t> others;
+  for (size_t i = 0; i < states.size(); ++i) {
+    const uint32_t n = static_cast<uint32_t>(relabels.choices(states[i]).size());
+    others.clear();
+    for (uint32_t c = 0; c < n; ++c)
+      if (c != plan[i]) others.push_back(c);
+    // A partial Fisher-Yates shuffle: the first `per` of `others` become a uniform draw.
+    const size_t take = std::min(per, others.size());
+    for (size_t k = 0; k < take; ++k) {
+      std::swap(others[k], others[k + rng.below(others.size() - k)]);
+      out[i * per + k] = others[k];
+    }
+  }
+  return out;
 }
 
 }  // namespace raygate::train

@@ -45,4 +45,14 @@ class Relabels {
 std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states, double share,
                                    uint64_t seed, int epoch);
 
+// "No choice" in extra_choices' table (a state with fewer choices than asked for).
+inline constexpr uint32_t kNoChoice = 0xffffffffu;
+
+// Up to `extra` more choices per state, shown with the same frame (the frame's
+// convolutions then serve all of them; TrainOptions::frame_instructions): drawn uniformly
+// without replacement among the state's choices other than plan[i], kNoChoice where it has
+// fewer. [states.size() * extra], state by state; seeded by (seed, epoch) like the plan.
+std::vector<uint32_t> extra_choices(const Relabels& relabels, const std::vector<StateRef>& states,
+                                    const std::vector<uint32_t>& plan, int extra, uint64_t seed, int epoch);
+
 }  // namespace raygate::train

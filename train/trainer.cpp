@@ -173,6 +173,7 @@ void require_same_run(const std::string& path, const TrainOptions& now, const Tr
   differs("--loss", loss_kind_name(now.loss), loss_kind_name(then.loss));
   differs("--mirror", now.mirror ? "true" : "false", then.mirror ? "true" : "false");
   differs("--relabel", num(now.relabel), num(then.relabel));
+  differs("--frame-instructions", std::to_string(now.frame_instructions), std::to_string(then.frame_instructions));
   differs("--previous-action", now.previous_action ? "true" : "false", then.previous_action ? "true" : "false");
   differs("--drop-repeats", now.drop_repeats ? "true" : "false", then.drop_repeats ? "true" : "false");
 }
@@ -201,6 +202,7 @@ void TrainOptions::validate() const {
   require(std::isfinite(val_fraction) && val_fraction >= 0 && val_fraction < 1, "--val-fraction must be in [0, 1)");
   require(threads >= 0, "--threads must be at least 0 (0: every core)");
   require(std::isfinite(relabel) && relabel >= 0 && relabel <= 1, "--relabel must be in [0, 1]");
+  require(frame_instructions >= 1, "--frame-instructions must be at least 1, got " + std::to_string(frame_instructions));
   require(!out.empty(), "no output checkpoint (--out)");
   require(resume.empty() || warm_start.empty(), "give --resume or --warm-start, not both");
 }
@@ -222,6 +224,7 @@ std::string TrainOptions::to_json() const {
                {"loss", loss_kind_name(loss)},
                {"mirror", mirror},
                {"relabel", relabel},
+               {"frame_instructions", frame_instructions},
                {"previous_action", previous_action},
                {"drop_repeats", drop_repeats},
                {"warm_start", warm_start}})
@@ -249,6 +252,7 @@ TrainOptions TrainOptions::from_json(const std::string& text) {
     if (j.contains("loss")) o.loss = parse_loss_kind(j["loss"].get<std::string>());
     if (j.contains("mirror")) o.mirror = j["mirror"].get<bool>();
     if (j.contains("relabel")) o.relabel = j["relabel"].get<double>();
+    if (j.contains("frame_instructions")) o.frame_instructions = j["frame_instructions"].get<int>();
     if (j.contains("previous_action")) o.previous_action = j["previous_action"].get<bool>();
     if (j.contains("drop_repeats")) o.drop_repeats = j["drop_repeats"].get<bool>();
   } catch (const json::exception& e) {
@@ -295,7 +299,7 @@ TrainResult train(const TrainOptions& options) {
                   " states that repeat an earlier one of their episode");
   }
   std::unique_ptr<Relabels> relabels;
-  if (options.relabel > 0) {
+  if (options.relabel > 0 || options.frame_instructions > 1) {
     const auto t0 = Clock::now();
     relabels = std::make_unique<Relabels>(data, threads);
     char line[160];
@@ -400,14 +404,17 @@ TrainResult train(const TrainOptions& options) {
       std::vector<StateRef> order = shuffled(split.train, options.seed, epoch);
       std::vector<uint32_t> choice =
           relabels ? relabel_plan(*relabels, order, options.relabel, options.seed, epoch) : std::vector<uint32_t>{};
+      const int extra = options.frame_instructions - 1;
+      std::vector<uint32_t> more =
+          extra > 0 ? extra_choices(*relabels, order, choice, extra, options.seed, epoch) : std::vector<uint32_t>{};
       BatchStream stream(data, std::move(order), batch, options.prefetch, FrameLayout::hwc,
                          options.mirror ? mirror_plan(split.train.size(), options.seed, epoch) : std::vector<uint8_t>{},
-                         relabels.get(), std::move(choice));
+                         relabels.get(), std::move(choice), extra, std::move(more));
       const size_t batches = stream.num_batches();
       Batch b;
       for (size_t i = 0; stream.next(b); ++i) {
         model.zero_grad();
-        model.forward(b.images.data(), b.tokens, b.layout, b.previous.data());
+        model.forward(b.images.data(), b.tokens, b.layout, b.previous.data(), b.frame_of);
         const double loss = model.backward(b.labels.data(), options.loss);
         if (options.on_batch) options.on_batch(epoch + 1, i, loss, model);
         if (!std::isfinite(loss)) {
@@ -417,8 +424,8 @@ TrainResult train(const TrainOptions& options) {
                                  " keeps the checkpoint of epoch " + std::to_string(epoch));
         }
         optimiser.step();
-        loss_sum += loss * b.size;
-        samples += b.size;
+        loss_sum += loss * b.frames;  // progress and rates count states (frames)
+        samples += b.frames;
         const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
         const double rate = samples / std::max(elapsed, 1e-9);
         const double remaining = static_cast<double>(split.train.size() - samples) +

@@ -41,6 +41,12 @@ struct TrainOptions {
   // that object, drawn at random (train/relabel.hpp); 0: none. Validation keeps the
   // recorded instruction and label.
   double relabel = 0;
+  // Instructions shown per training frame: the one above (recorded or relabelled), and up to
+  // frame_instructions - 1 more of the frame's relabelled choices, drawn at random each epoch
+  // (train/relabel.hpp, extra_choices). The convolutions run once per frame, so a frame
+  // teaches several instructions for little more than the cost of one; the loss is the mean
+  // over all of a batch's (frame, instruction) samples. 1: one sample per frame.
+  int frame_instructions = 1;
   // The network also reads the previous action (ModelConfig::previous_action).
   bool previous_action = false;
   // Leave out the states that repeat an earlier one of their episode as a training sample
@@ -70,7 +76,7 @@ struct EpochReport {
   double val_loss = 0;          // NaN when there is no validation set
   double val_accuracy = 0;      // share of validation states whose argmax is the oracle's action
   double seconds = 0;
-  double samples_per_second = 0;  // training samples (forward + backward + step)
+  double samples_per_second = 0;  // training states (frames) per second: forward + backward + step
 };
 
 struct TrainResult {
