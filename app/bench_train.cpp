@@ -24,7 +24,12 @@ void add_network_bench(CLI::App& root, const std::string& what) {
   cmd->add_option("--threads", o->threads, "Threads (0: all cores)")->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--height", o->height, "Frame height")->capture_default_str()->check(CLI::Range(44, 4096));
   cmd->add_option("--width", o->width, "Frame width")->capture_default_str()->check(CLI::Range(44, 4096));
-  if (train) cmd->add_option("--loss", o->loss, "Loss")->capture_default_str()->check(CLI::IsMember({"huber", "cross-entropy"}));
+  if (train) {
+    cmd->add_option("--loss", o->loss, "Loss")->capture_default_str()->check(CLI::IsMember({"huber", "cross-entropy"}));
+    cmd->add_option("--frame-instructions", o->frame_instructions,
+                    "Samples per frame, sharing its convolutions (--batch frames per step; rates count frames)")
+        ->capture_default_str()->check(CLI::PositiveNumber);
+  }
   cmd->add_option("--gemm-seconds", o->gemm_seconds, "Time spent measuring the GEMM rate")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_flag("--json", *json, "Print one JSON object");
   cmd->callback([o, json, train] {

@@ -40,7 +40,9 @@ struct MacCount {
   double forward = 0, weight_grad = 0, input_grad = 0;
 };
 
-MacCount macs(const train::ModelConfig& config) {
+// The network's multiply-adds, the heads (linears) counted `heads` times: once per sample
+// of a frame.
+MacCount macs(const train::ModelConfig& config, int heads = 1) {
   const train::Model shape_only(config);  // cheap at this size; gives the exact shapes
   MacCount m;
   for (int i = 0; i < 3; ++i) {
@@ -53,6 +55,7 @@ MacCount macs(const train::ModelConfig& config) {
   double linear = static_cast<double>(shape_only.feature_size() + (config.kind == train::ModelKind::concat ? config.hidden : 0)) * config.fc +
                   static_cast<double>(config.fc) * config.actions;
   if (config.kind == train::ModelKind::gated_attention) linear += static_cast<double>(config.hidden) * 64;
+  linear *= heads;
   m.forward += linear;
   m.weight_grad += linear;
   m.input_grad += linear;
@@ -79,8 +82,9 @@ SyntheticBatch synthetic_batch(const train::ModelConfig& c, int batch, uint64_t 
 }
 
 void validate(const NetworkBenchOptions& o) {
-  if (o.batch < 1 || o.steps < 1 || o.warmup < 0 || o.threads < 0)
-    throw std::runtime_error("bench: batch and steps must be positive, warmup and threads non-negative");
+  if (o.batch < 1 || o.steps < 1 || o.warmup < 0 || o.threads < 0 || o.frame_instructions < 1)
+    throw std::runtime_error(
+        "bench: batch, steps and frame instructions must be positive, warmup and threads non-negative");
 }
 
 int apply_threads(int threads) {
@@ -104,8 +108,8 @@ void finish(NetworkBenchReport& r, double gflop_per_sample) {
 
 double inference_flop_per_sample(const train::ModelConfig& config) { return 2.0 * macs(config).forward; }
 
-double training_flop_per_sample(const train::ModelConfig& config) {
-  const MacCount m = macs(config);
+double training_flop_per_sample(const train::ModelConfig& config, int frame_instructions) {
+  const MacCount m = macs(config, frame_instructions);
   return 2.0 * (m.forward + m.weight_grad + m.input_grad);
 }
 
@@ -149,17 +153,24 @@ NetworkBenchReport bench_train(const NetworkBenchOptions& o) {
   train::RMSPropOptions ro;
   ro.lr = 1e-4;
   train::RMSProp<float> optimiser(model.parameters(), ro);
-  const SyntheticBatch data = synthetic_batch(c, o.batch, 11);
+  const int k = o.frame_instructions;
+  // k samples per frame: frame f serves samples f*k .. f*k + k-1 (the frames past `batch` go unused).
+  const SyntheticBatch data = synthetic_batch(c, o.batch * k, 11);
+  std::vector<int> frame_of;
+  if (k > 1)
+    for (int i = 0; i < o.batch * k; ++i) frame_of.push_back(i / k);
   const train::LossKind loss = train::parse_loss_kind(o.loss);
-  for (int i = 0; i < o.warmup; ++i)
-    train::train_step(model, optimiser, data.frames.data(), data.instructions, data.actions.data(), loss);
+  auto step = [&] {
+    return train::train_step(model, optimiser, data.frames.data(), data.instructions, data.actions.data(), loss,
+                             train::FrameLayout::chw, nullptr, frame_of);
+  };
+  for (int i = 0; i < o.warmup; ++i) step();
   const auto t0 = Clock::now();
   const double cpu0 = cpu_now(CLOCK_PROCESS_CPUTIME_ID);
-  for (int i = 0; i < o.steps; ++i)
-    r.last_loss = train::train_step(model, optimiser, data.frames.data(), data.instructions, data.actions.data(), loss);
+  for (int i = 0; i < o.steps; ++i) r.last_loss = step();
   r.seconds = since(t0);
   r.cpu_seconds = cpu_now(CLOCK_PROCESS_CPUTIME_ID) - cpu0;
-  finish(r, training_flop_per_sample(c) / 1e9);
+  finish(r, training_flop_per_sample(c, k) / 1e9);
   return r;
 }
 
@@ -186,6 +197,7 @@ std::string to_json(const NetworkBenchReport& r) {
   nlohmann::json j = {{"bench", r.what},
                       {"model", r.options.model},
                       {"batch", r.options.batch},
+                      {"frame_instructions", r.options.frame_instructions},
                       {"steps", r.options.steps},
                       {"threads", r.threads},
                       {"height", r.options.height},
@@ -213,11 +225,15 @@ std::string to_text(const NetworkBenchReport& r) {
   char buf[1024];
   const char* unit = r.what == "train" ? "samples/s" : "frames/s";
   std::snprintf(buf, sizeof buf,
-                "%s %s: batch %d, %dx%d, %d threads, %d steps in %.2f s\n"
+                "%s %s: batch %d%s, %dx%d, %d threads, %d steps in %.2f s\n"
                 "  %.1f %s (%.1f GFLOP/s of GEMM work, %.3f GFLOP per sample)\n"
                 "  float GEMM (%s) measured now: %.1f GFLOP/s -> roofline %.1f %s; reached %.0f%%\n"
                 "  by CPU time: %.1f %s per CPU-second (GEMM %.1f GFLOP/s per thread-CPU-second x %d); reached %.0f%%\n",
-                r.what.c_str(), r.options.model.c_str(), r.options.batch, r.options.height, r.options.width, r.threads,
+                r.what.c_str(), r.options.model.c_str(), r.options.batch,
+                r.options.frame_instructions > 1
+                    ? (" frames x " + std::to_string(r.options.frame_instructions) + " instructions").c_str()
+                    : "",
+                r.options.height, r.options.width, r.threads,
                 r.options.steps, r.seconds, r.samples_per_second, unit, r.achieved_gflops, r.gflop_per_sample,
                 train::nn::gemm_backend_name(train::nn::gemm_backend()), r.gemm_gflops, r.roofline_samples_per_second,
                 unit, 100 * r.share_of_roofline, r.samples_per_cpu_second, unit, r.gemm_gflops_cpu / r.threads,

@@ -17,6 +17,9 @@ struct NetworkBenchOptions {
   int threads = 0;                // 0: all cores
   int height = 168, width = 300;
   std::string loss = "huber";     // training only
+  // Training only: samples per frame (TrainOptions::frame_instructions). A step then has
+  // `batch` frames and batch x frame_instructions samples; rates count frames.
+  int frame_instructions = 1;
   double gemm_seconds = 1.0;      // time spent measuring the GEMM rate
 };
 
@@ -45,7 +48,8 @@ struct NetworkBenchReport {
 // per distinct instruction and negligible): forward only, or a training step (forward,
 // weight gradients everywhere, input gradients for all but conv1).
 double inference_flop_per_sample(const train::ModelConfig& config);
-double training_flop_per_sample(const train::ModelConfig& config);
+// With k instructions per frame: the convolutions once, the heads k times (per frame).
+double training_flop_per_sample(const train::ModelConfig& config, int frame_instructions = 1);
 
 // Float GEMM rate in GFLOP/s of the kernel the layers use (nn::gemm), with `threads` threads
 // each running its own single-threaded product of conv2's shape ([684 x 2048] x [2048 x 64]).

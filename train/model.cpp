@@ -431,9 +431,9 @@ template class Network<double>;
 
 double train_step(Model& model, RMSProp<float>& optimiser, const float* frames,
                   const std::vector<std::vector<int>>& instructions, const int* actions, LossKind loss,
-                  FrameLayout layout, const int* previous) {
+                  FrameLayout layout, const int* previous, const std::vector<int>& frame_of) {
   model.zero_grad();
-  model.forward(frames, instructions, layout, previous);
+  model.forward(frames, instructions, layout, previous, frame_of);
   const double value = model.backward(actions, loss);
   if (!std::isfinite(value)) throw std::runtime_error("loss is " + std::to_string(value) + ": training diverged");
   optimiser.step();

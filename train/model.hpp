@@ -146,6 +146,7 @@ using Model = Network<float>;
 // One optimisation step: zero grads, forward, loss, backward, RMSProp update. Returns the loss.
 double train_step(Model& model, RMSProp<float>& optimiser, const float* frames,
                   const std::vector<std::vector<int>>& instructions, const int* actions, LossKind loss,
-                  FrameLayout layout = FrameLayout::chw, const int* previous = nullptr);
+                  FrameLayout layout = FrameLayout::chw, const int* previous = nullptr,
+                  const std::vector<int>& frame_of = {});
 
 }  // namespace raygate::train
