@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/command.hpp"
+#include "app/training_flags.hpp"
 #include "app/env_flags.hpp"
 #include "eval/checkpoint_accuracy.hpp"
 #include "train/dagger.hpp"
@@ -60,14 +61,9 @@ void add_dagger(CLI::App& root) {
       ->capture_default_str()->check(CLI::IsMember({"huber", "ce", "cross-entropy"}));
   cmd->add_flag("--mirror", o.mirror,
                 "Train on states mirrored left-right (turn labels swapped) half of the time; direct oracle only");
-  cmd->add_option("--frame-instructions", o.frame_instructions,
-                  "Instructions shown per training state: the state's own (or --relabel's) and up to N-1 more of the "
-                  "training instructions that pick out one object of its scene, with the oracle's action towards it; "
-                  "the convolutions run once per state (1: one)")
+  cmd->add_option("--frame-instructions", o.frame_instructions, kFrameInstructionsHelp)
       ->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--relabel", o.relabel,
-                  "Share of training states shown, per epoch, with another training instruction that picks out one "
-                  "object of the scene, labelled with the oracle's action towards that object (0: none)")
+  cmd->add_option("--relabel", o.relabel, kRelabelHelp)
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("--drop-repeats", o.drop_repeats,
                 "Train each round on each distinct state of an episode once: a looping learner records the "

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/command.hpp"
+#include "app/training_flags.hpp"
 #include "train/checkpoint.hpp"
 #include "train/trainer.hpp"
 
@@ -56,14 +57,9 @@ void add_train(CLI::App& root) {
   cmd->add_flag("--mirror", o.mirror,
                 "Show each training state mirrored left-right (turn labels swapped) with probability 1/2 per epoch; "
                 "valid for the direct oracle, whose labels are mirror-symmetric");
-  cmd->add_option("--frame-instructions", o.frame_instructions,
-                  "Instructions shown per training state: the state's own (or --relabel's) and up to N-1 more of the "
-                  "training instructions that pick out one object of its scene, with the oracle's action towards it; "
-                  "the convolutions run once per state (1: one)")
+  cmd->add_option("--frame-instructions", o.frame_instructions, kFrameInstructionsHelp)
       ->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--relabel", o.relabel,
-                  "Share of training states shown, per epoch, with another training instruction that picks out one "
-                  "object of the scene, labelled with the oracle's action towards that object (0: none)")
+  cmd->add_option("--relabel", o.relabel, kRelabelHelp)
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("--drop-repeats", o.drop_repeats,
                 "Leave out states that repeat an earlier state of their episode (same frame and label): the "

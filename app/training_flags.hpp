@@ -1,0 +1,15 @@
+#pragma once
+// Help texts of the training flags that `raygate train` and `raygate dagger` share word for word.
+
+namespace raygate::app {
+
+inline constexpr const char* kFrameInstructionsHelp =
+    "Instructions shown per training state: the state's own (or --relabel's) and up to N-1 more of the "
+    "training instructions that pick out one object of its scene, with the oracle's action towards it; "
+    "the convolutions run once per state (1: one)";
+
+inline constexpr const char* kRelabelHelp =
+    "Share of training states shown, per epoch, with another training instruction that picks out one "
+    "object of the scene, labelled with the oracle's action towards that object (0: none)";
+
+}  // namespace raygate::app
