@@ -6,8 +6,8 @@
 #include <nlohmann/json.hpp>
 
 #include "app/command.hpp"
-#include "app/training_flags.hpp"
 #include "app/env_flags.hpp"
+#include "app/training_flags.hpp"
 #include "eval/checkpoint_accuracy.hpp"
 #include "train/dagger.hpp"
 
