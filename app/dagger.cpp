@@ -15,6 +15,7 @@ namespace raygate::app {
 namespace {
 
 struct DaggerFlags {
+  std::string relabel_draw = "instruction";
   train::DaggerOptions options;
   std::string algo = "dagger", model = "ga", mode = "easy", loss = "huber", learner_actions = "greedy";
   long long seed = 1;
@@ -65,6 +66,8 @@ void add_dagger(CLI::App& root) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--relabel", o.relabel, kRelabelHelp)
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--relabel-draw", f->relabel_draw, kRelabelDrawHelp)
+      ->capture_default_str()->check(CLI::IsMember({"instruction", "object"}));
   cmd->add_flag("--drop-repeats", o.drop_repeats,
                 "Train each round on each distinct state of an episode once: a looping learner records the "
                 "same states until T");
@@ -91,6 +94,7 @@ void add_dagger(CLI::App& root) {
     o.model = train::parse_model_kind(f->model);
     o.mode = parse_mode(f->mode);
     o.loss = train::parse_loss_kind(f->loss == "ce" ? "cross-entropy" : f->loss);
+    o.relabel_draw = train::parse_relabel_draw(f->relabel_draw);
     o.learner_actions = train::parse_action_choice(f->learner_actions);
     o.seed = run_seed(f->seed);
     o.env = env_config(f->env);

@@ -14,6 +14,7 @@ namespace raygate::app {
 namespace {
 
 struct TrainFlags {
+  std::string relabel_draw = "instruction";
   train::TrainOptions options;
   std::string model = "ga", loss = "huber";
   bool quiet = false, json = false, no_prefetch = false;
@@ -61,6 +62,8 @@ void add_train(CLI::App& root) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--relabel", o.relabel, kRelabelHelp)
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--relabel-draw", f->relabel_draw, kRelabelDrawHelp)
+      ->capture_default_str()->check(CLI::IsMember({"instruction", "object"}));
   cmd->add_flag("--drop-repeats", o.drop_repeats,
                 "Leave out states that repeat an earlier state of their episode (same frame and label): the "
                 "rows a looping learner records in a DAgger round");
@@ -80,6 +83,7 @@ void add_train(CLI::App& root) {
     train::TrainOptions& o = f->options;
     o.model = train::parse_model_kind(f->model);
     o.loss = parse_loss(f->loss);
+    o.relabel_draw = train::parse_relabel_draw(f->relabel_draw);
     if (!o.resume.empty()) {
       // Flags not given continue the checkpoint's run.
       const train::Checkpoint header = train::load_checkpoint_header(o.resume);
@@ -107,6 +111,7 @@ void add_train(CLI::App& root) {
       if (!given("--mirror")) o.mirror = then.mirror;
       if (!given("--relabel")) o.relabel = then.relabel;
       if (!given("--frame-instructions")) o.frame_instructions = then.frame_instructions;
+      if (!given("--relabel-draw")) o.relabel_draw = then.relabel_draw;
       if (!given("--previous-action")) o.previous_action = then.previous_action;
       if (!given("--drop-repeats")) o.drop_repeats = then.drop_repeats;
       if (!given("--out")) o.out = o.resume;

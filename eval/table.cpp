@@ -74,6 +74,7 @@ json to_json(const CellResult& c) {
   if (c.greedy_mt.episodes > 0) j["greedy_mt"] = to_json(c.greedy_mt);
   if (c.greedy_zsl.episodes > 0) j["greedy_zsl"] = to_json(c.greedy_zsl);
   if (auto p = paper_number(c.algo, c.model, c.mode)) j["paper"] = {{"mt", p->mt}, {"zsl", p->zsl}};
+  if (!c.gemm.empty()) j["ran"] = {{"gemm", c.gemm}, {"threads", c.threads}, {"finished", c.finished}};
   return j;
 }
 
@@ -89,6 +90,12 @@ CellResult cell_from_json(const json& j) {
   c.run_dir = j.value("run_dir", std::string());
   if (j.contains("greedy_mt")) c.greedy_mt = score_from_json(j.at("greedy_mt"));
   if (j.contains("greedy_zsl")) c.greedy_zsl = score_from_json(j.at("greedy_zsl"));
+  if (j.contains("ran")) {
+    const json& ran = j.at("ran");
+    c.gemm = ran.value("gemm", std::string());
+    c.threads = ran.value("threads", 0);
+    c.finished = ran.value("finished", std::string());
+  }
   return c;
 }
 
@@ -219,6 +226,12 @@ std::string to_markdown(const TableResult& t) {
          << fixed(ga->zsl.accuracy) << (ga->zsl.accuracy > concat->zsl.accuracy ? " > " : " <= ")
          << fixed(concat->zsl.accuracy) << "\n";
     }
+  // Cells of one table can come from several runs (the table resumes finished cells).
+  std::map<std::string, int> ran;
+  for (const CellResult& c : t.cells)
+    if (!c.gemm.empty())
+      ran["GEMM kernel " + c.gemm + " at " + std::to_string(c.threads) + (c.threads == 1 ? " thread" : " threads")]++;
+  for (const auto& [how, cells] : ran) md << "- trained with " << how << ": " << cells << (cells == 1 ? " cell\n" : " cells\n");
   if (t.wall_seconds > 0) md << "\nWall time of this run: " << fixed(t.wall_seconds / 60, 1) << " min";
   double cells_seconds = 0;
   for (const CellResult& c : t.cells) cells_seconds += c.wall_seconds;
@@ -334,6 +347,7 @@ void ExperimentConfig::validate() const {
   if (!(val_fraction >= 0 && val_fraction < 1)) fail("val_fraction must be in [0, 1)");
   if (!(relabel >= 0 && relabel <= 1)) fail("relabel must be in [0, 1]");
   if (frame_instructions < 1) fail("frame_instructions must be at least 1");
+  check_either("relabel_draw", relabel_draw, "instruction", "object");
   env.validate();
 }
 
@@ -363,7 +377,8 @@ json ExperimentConfig::to_json() const {
           {"actions", actions}, {"learner_actions", learner_actions}, {"batch", batch}, {"lr", lr},
           {"lr_end", lr_end}, {"loss", loss},
           {"mirror", mirror_json}, {"relabel", relabel},
-          {"frame_instructions", frame_instructions}, {"previous_action", previous_action},
+          {"frame_instructions", frame_instructions}, {"relabel_draw", relabel_draw},
+          {"previous_action", previous_action},
           {"drop_repeats", repeats_json}, {"val_fraction", val_fraction}, {"env", env.to_json()}};
 }
 
@@ -429,7 +444,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   static const std::set<std::string> keys = {
       "name", "description", "algos", "models", "modes", "rounds", "episodes_per_round", "epochs",
       "eval_episodes", "curve_eval_episodes", "seed", "oracle", "actions", "learner_actions", "batch", "lr",
-      "lr_end", "loss", "mirror", "relabel", "frame_instructions", "previous_action", "drop_repeats", "val_fraction", "env",
+      "lr_end", "loss", "mirror", "relabel", "frame_instructions", "relabel_draw", "previous_action", "drop_repeats", "val_fraction", "env",
       "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key " + quoted(it.key()));
@@ -460,6 +475,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.val_fraction = j.value("val_fraction", c.val_fraction);
     c.relabel = j.value("relabel", c.relabel);
     c.frame_instructions = integer_key(j, "frame_instructions", c.frame_instructions);
+    c.relabel_draw = j.value("relabel_draw", c.relabel_draw);
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("experiment config: ") + e.what());
   }

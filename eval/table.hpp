@@ -46,6 +46,12 @@ struct CellResult {
   // With sampled actions: the same networks on the same maps acting greedily (the
   // paper's way); episodes == 0 when the table itself is greedy.
   Score greedy_mt, greedy_zsl;
+  // How it ran, for a table put together from cells of several runs or machines: the GEMM
+  // kernel and thread count (training is bitwise reproducible for a fixed pair) and when it
+  // finished (UTC, e.g. 2026-12-18T05:40Z). Empty for cells of earlier versions.
+  std::string gemm;
+  int threads = 0;
+  std::string finished;
 };
 nlohmann::json to_json(const CellResult& c);
 CellResult cell_from_json(const nlohmann::json& j);
@@ -101,6 +107,7 @@ struct ExperimentConfig {
   PerMode<bool> mirror{false};    // mirrored training states (direct oracle only)
   double relabel = 0;             // share of training states relabelled with other objects
   int frame_instructions = 1;     // instructions per training frame (TrainOptions::frame_instructions)
+  std::string relabel_draw = "instruction";  // instruction | object (TrainOptions::relabel_draw)
   bool previous_action = false;   // networks that also read the previous action
   PerMode<bool> drop_repeats{false};  // train on each distinct state of an episode once
   double val_fraction = 0.05;     // episodes held out of each round's training (validation line)

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +16,8 @@
 #include "eval/table.hpp"
 #include "oracle/oracle.hpp"
 #include "train/dagger.hpp"
+#include "train/nn/gemm.hpp"
+#include "train/nn/threads.hpp"
 
 namespace raygate::eval {
 namespace fs = std::filesystem;
@@ -24,6 +27,16 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// Now in UTC to the minute, e.g. 2026-12-18T05:40Z.
+std::string utc_minute() {
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%MZ", &utc);
+  return text;
+}
 
 void say(bool on, const std::string& text) {
   if (on) std::fprintf(stderr, "table: %s\n", text.c_str());
@@ -81,6 +94,7 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   o.mirror = c.mirror.for_mode(mode);
   o.relabel = c.relabel;
   o.frame_instructions = c.frame_instructions;
+  o.relabel_draw = train::parse_relabel_draw(c.relabel_draw);
   o.previous_action = c.previous_action;
   o.drop_repeats = c.drop_repeats.for_mode(mode);
   o.learner_actions = train::parse_action_choice(c.learner_actions);
@@ -214,6 +228,9 @@ TableResult run_table(const TableRunOptions& options) {
     }
     cell.wall_seconds += since(eval_start);
     cell.run_dir = fs::relative(run_dir, options.out_dir).string();
+    cell.gemm = train::nn::gemm_backend_name(train::nn::gemm_backend());
+    cell.threads = train::nn::threads_for(options.threads);
+    cell.finished = utc_minute();
     write_json(result_file, {{"key", eval_key(c)}, {"options", dagger.to_json()}, {"cell", to_json(cell)}});
     say(options.progress, label + ": MT " + std::to_string(cell.mt.accuracy).substr(0, 5) + ", ZSL " +
                               std::to_string(cell.zsl.accuracy).substr(0, 5) + " (" +

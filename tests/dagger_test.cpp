@@ -264,14 +264,19 @@ TEST_F(DaggerTest, FrameInstructionsReachEveryRoundsTraining) {
   DaggerOptions o = tiny(ImitationAlgo::dagger, path("frame-instructions"));
   o.rounds = 2;
   o.frame_instructions = 3;
+  o.relabel_draw = RelabelDraw::object;
   const DaggerResult r = run_dagger(o);
   ASSERT_EQ(r.rounds.size(), 2u);
-  for (const RoundRecord& rec : r.rounds)
-    EXPECT_EQ(json::parse(load_checkpoint_header(rec.checkpoint).train_config_json).at("frame_instructions"), 3)
-        << rec.checkpoint;
+  for (const RoundRecord& rec : r.rounds) {
+    const json trained = json::parse(load_checkpoint_header(rec.checkpoint).train_config_json);
+    EXPECT_EQ(trained.at("frame_instructions"), 3) << rec.checkpoint;
+    EXPECT_EQ(trained.at("relabel_draw"), "object") << rec.checkpoint;
+  }
   EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["frame_instructions"], 3);
-  EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("frame_instructions"))
-      << "absent when unused, so earlier run folders still resume";
+  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["relabel_draw"], "object");
+  for (const char* key : {"frame_instructions", "relabel_draw"})
+    EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains(key))
+        << key << " absent when unused, so earlier run folders still resume";
   o.frame_instructions = 2;
   EXPECT_THROW(run_dagger(o), std::exception);
   o.frame_instructions = 0;

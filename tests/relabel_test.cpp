@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <set>
 
 #include "bench/train_memory_bench.hpp"
@@ -228,6 +229,85 @@ TEST_F(RelabelTest, BatchesShowExtraChoicesWithTheSameFrame) {
                std::invalid_argument);
 }
 
+// Drawn object first, a relabelled sample names each object of its scene about equally
+// often, however many instructions name it; drawn by instruction, in proportion to them.
+TEST_F(RelabelTest, ObjectDrawGivesEachObjectOfTheSceneAnEqualShare) {
+  const train::TrainingData data({shard(Mode::Medium, 12)});
+  const train::Relabels relabels(data, 1);
+  // A state whose other choices name several objects, some by more instructions than others.
+  train::StateRef uneven{};
+  std::map<int, int> per_slot;
+  bool found = false;
+  for (const train::StateRef s : data.all_states()) {
+    std::map<int, int> count;
+    const auto& choices = relabels.choices(s);
+    for (size_t c = 1; c < choices.size(); ++c) ++count[choices[c].slot];
+    int low = 1 << 20, high = 0;
+    for (auto [slot, n] : count) low = std::min(low, n), high = std::max(high, n);
+    if (count.size() >= 3 && high >= 3 * low) {
+      uneven = s, per_slot = count, found = true;
+      break;
+    }
+  }
+  ASSERT_TRUE(found) << "no state with uneven instructions per object in 12 medium episodes";
+  const std::vector<train::StateRef> one(400, uneven);
+  const auto& choices = relabels.choices(uneven);
+  const double others = static_cast<double>(choices.size() - 1);
+  for (const auto draw : {train::RelabelDraw::object, train::RelabelDraw::instruction}) {
+    std::map<int, int> drawn;
+    for (const uint32_t c : train::relabel_plan(relabels, one, 1, 5, 0, draw)) {
+      ASSERT_GE(c, 1u);
+      ASSERT_LT(c, choices.size());
+      ++drawn[choices[c].slot];
+    }
+    for (auto [slot, n] : per_slot) {
+      const double expected = draw == train::RelabelDraw::object ? 1.0 / per_slot.size() : n / others;
+      EXPECT_NEAR(drawn[slot] / 400.0, expected, 0.08)
+          << train::relabel_draw_name(draw) << ": object " << slot << " has " << n << " of " << others << " choices";
+    }
+  }
+  EXPECT_EQ(train::parse_relabel_draw("object"), train::RelabelDraw::object);
+  EXPECT_THROW(train::parse_relabel_draw("slot"), std::invalid_argument);
+}
+
+// Drawn object first, a frame's extra choices name every other object of the scene before
+// any object twice.
+TEST_F(RelabelTest, ObjectDrawSpreadsAFramesChoicesOverItsObjects) {
+  const train::TrainingData data({shard(Mode::Medium, 8)});
+  const train::Relabels relabels(data, 1);
+  const auto states = data.all_states();
+  const auto draw = train::RelabelDraw::object;
+  const auto plan = train::relabel_plan(relabels, states, 0.5, 5, 0, draw);
+  const int extra = 3;
+  const auto more = train::extra_choices(relabels, states, plan, extra, 5, 0, draw);
+  ASSERT_EQ(more.size(), states.size() * extra);
+  EXPECT_EQ(more, train::extra_choices(relabels, states, plan, extra, 5, 0, draw)) << "seeded by (seed, epoch) only";
+  EXPECT_NE(more, train::extra_choices(relabels, states, plan, extra, 5, 0)) << "not the instruction draw";
+  size_t spread = 0;
+  for (size_t i = 0; i < states.size(); ++i) {
+    const auto& choices = relabels.choices(states[i]);
+    const int plan_slot = choices[plan[i]].slot;
+    std::set<int> other_slots;
+    for (size_t c = 0; c < choices.size(); ++c)
+      if (c != plan[i] && choices[c].slot != plan_slot) other_slots.insert(choices[c].slot);
+    std::set<uint32_t> shown{plan[i]};
+    std::set<int> slots;
+    int taken = 0;
+    for (int k = 0; k < extra; ++k) {
+      const uint32_t c = more[i * extra + k];
+      if (c == train::kNoChoice) continue;
+      ASSERT_LT(c, choices.size());
+      EXPECT_TRUE(shown.insert(c).second) << "state " << i << " shows choice " << c << " twice";
+      if (choices[c].slot != plan_slot) slots.insert(choices[c].slot);
+      ++taken;
+    }
+    EXPECT_EQ(taken, std::min<int>(extra, static_cast<int>(choices.size()) - 1)) << "state " << i;
+    EXPECT_EQ(slots.size(), std::min<size_t>(taken, other_slots.size())) << "state " << i;
+    spread += other_slots.size() >= 2;
+  }
+  EXPECT_GT(spread, states.size() / 2) << "most medium states have several other objects to spread over";
+}
+
 TEST_F(RelabelTest, ShardsWithoutAWorldAreRefusedByName) {
   const std::string dir = path("synthetic");
   bench::write_synthetic_shard(dir, "synthetic", bench::SyntheticDataOptions{3, 3, 45, 80, 1});
@@ -246,6 +326,9 @@ TEST_F(RelabelTest, TheTrainerRecordsAndResumesTheOption) {
   EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).relabel, 0.5);
   o.frame_instructions = 3;
   EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).frame_instructions, 3);
+  EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).relabel_draw, train::RelabelDraw::instruction);
+  o.relabel_draw = train::RelabelDraw::object;
+  EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).relabel_draw, train::RelabelDraw::object);
   o.data = {shard(Mode::Easy, 10)};
   o.out = path("a.h5");
   o.epochs = 1;
@@ -275,6 +358,14 @@ TEST_F(RelabelTest, TheTrainerRecordsAndResumesTheOption) {
     EXPECT_NE(std::string(e.what()).find("--frame-instructions"), std::string::npos) << e.what();
   }
   resume.frame_instructions = o.frame_instructions;
+  resume.relabel_draw = train::RelabelDraw::instruction;
+  try {
+    train::train(resume);
+    FAIL() << "resumed with another relabel draw";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("--relabel-draw"), std::string::npos) << e.what();
+  }
+  resume.relabel_draw = o.relabel_draw;
   EXPECT_EQ(train::train(resume).epochs_done, 2) << "the same options resume";
 }
 

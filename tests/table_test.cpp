@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <tuple>
 
@@ -14,6 +15,7 @@
 
 #include "eval/plot.hpp"
 #include "eval/table.hpp"
+#include "train/nn/gemm.hpp"
 
 namespace raygate::eval {
 namespace {
@@ -154,6 +156,16 @@ TEST(TableTest, JsonRoundTripsCells) {
   EXPECT_EQ(c.curve.size(), 4u);
   EXPECT_DOUBLE_EQ(j["cells"][0]["paper"]["zsl"].get<double>(), 0.85);
   EXPECT_EQ(j["oracle"][0]["mt"]["accuracy"].get<double>(), 1.0);
+  EXPECT_FALSE(j["cells"][0].contains("ran")) << "cells of earlier versions record no run";
+  TableResult t = sample_table();
+  t.cells[0].gemm = "eigen";
+  t.cells[0].threads = 1;
+  t.cells[0].finished = "2026-12-18T05:40Z";
+  c = cell_from_json(to_json(t)["cells"][0]);
+  EXPECT_EQ(c.gemm, "eigen");
+  EXPECT_EQ(c.threads, 1);
+  EXPECT_EQ(c.finished, "2026-12-18T05:40Z");
+  EXPECT_NE(to_markdown(t).find("- trained with GEMM kernel eigen at 1 thread: 1 cell\n"), std::string::npos);
 }
 
 TEST(TableTest, WritesAllFourFiles) {
@@ -238,6 +250,11 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_EQ(cell_options(ExperimentConfig::from_json({{"frame_instructions", 4}}), "dagger", "ga", "easy", "run", 2,
                          false).frame_instructions,
             4);
+  EXPECT_EQ(cell_options(ExperimentConfig::from_json({{"relabel_draw", "object"}}), "bc", "ga", "medium", "run", 2,
+                         false).relabel_draw,
+            train::RelabelDraw::object);
+  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).relabel_draw, "instruction");
+  EXPECT_THROW(ExperimentConfig::from_json({{"relabel_draw", "slot"}}), std::invalid_argument);
   EXPECT_TRUE(ExperimentConfig::from_json({{"previous_action", true}}).previous_action);
   EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).previous_action);
   EXPECT_THROW(ExperimentConfig::from_json({{"previous_action", 1}}), std::invalid_argument);
@@ -393,7 +410,16 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
     EXPECT_EQ(c["curve"].size(), 2u);  // one MT point per round
     EXPECT_LE(c["mt"]["ci_low"].get<double>(), c["mt"]["accuracy"].get<double>());
     EXPECT_GE(c["mt"]["ci_high"].get<double>(), c["mt"]["accuracy"].get<double>());
+    EXPECT_EQ(c["ran"]["gemm"], train::nn::gemm_backend_name(train::nn::gemm_backend()));
+    EXPECT_EQ(c["ran"]["threads"], 2);
+    EXPECT_TRUE(std::regex_match(c["ran"]["finished"].get<std::string>(),
+                                 std::regex("20[0-9]{2}-[01][0-9]-[0-3][0-9]T[0-2][0-9]:[0-5][0-9]Z")))
+        << c["ran"];
   }
+  EXPECT_NE(out.find(std::string("- trained with GEMM kernel ") +
+                     train::nn::gemm_backend_name(train::nn::gemm_backend()) + " at 2 threads: 4 cells"),
+            std::string::npos)
+      << out;
   // Each DAgger cell takes round 1 (beta 1) from the BC cell of its model.
   size_t copied = 0;
   for (size_t p = 0; (p = err.find("the same as BC's round 1, copied from", p)) != std::string::npos; ++p) ++copied;
@@ -409,6 +435,31 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
   EXPECT_EQ(fs::last_write_time(dir / "results" / "cells" / "dagger-ga-easy" / "final.h5"), mtime);
   // The same table, but for the wall-time line.
   EXPECT_EQ(out2.substr(0, out2.find("Wall time")), out.substr(0, out.find("Wall time")));
+
+  // The cells' and the oracle's result files alone (no checkpoints, no data: what a table
+  // kept in a repository holds) give the same table without training.
+  const fs::path kept = dir / "kept";
+  for (const char* cell : {"bc-concat-easy", "bc-ga-easy", "dagger-concat-easy", "dagger-ga-easy"}) {
+    fs::create_directories(kept / "cells" / cell);
+    fs::copy_file(dir / "results" / "cells" / cell / "result.json", kept / "cells" / cell / "result.json");
+  }
+  fs::copy_file(dir / "results" / "oracle-easy.json", kept / "oracle-easy.json");
+  const std::string kept_cmd = std::string(RAYGATE_BINARY) + " table --config " + (dir / "tiny.json").string() +
+                               " --out " + kept.string() + " --threads 1 >" + (dir / "kept.out").string() + " 2>" +
+                               (dir / "kept.err").string();
+  ASSERT_EQ(WEXITSTATUS(std::system(kept_cmd.c_str())), 0);
+  const std::string kept_out = [&] {
+    std::ifstream f(dir / "kept.out");
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  }();
+  // The same table from the model rows to the wall-time line (the command above differs).
+  auto body = [](const std::string& s) {
+    const size_t from = s.find("| model |");
+    return from == std::string::npos ? std::string() : s.substr(from, s.find("Wall time") - from);
+  };
+  EXPECT_FALSE(body(out).empty()) << out;
+  EXPECT_EQ(body(kept_out), body(out));
+  EXPECT_FALSE(fs::exists(kept / "cells" / "dagger-ga-easy" / "final.h5")) << "nothing was trained";
 
   // Sampled actions change only the evaluation: every cell is scored again without
   // training, and its greedy scores are the first run's (same networks, same maps).

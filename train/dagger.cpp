@@ -153,6 +153,7 @@ json DaggerOptions::to_json() const {
   // Recorded only when used, so that run folders of earlier versions still resume.
   if (relabel > 0) j["relabel"] = relabel;
   if (frame_instructions > 1) j["frame_instructions"] = frame_instructions;
+  if (relabel_draw != RelabelDraw::instruction) j["relabel_draw"] = relabel_draw_name(relabel_draw);
   if (previous_action) j["previous_action"] = true;
   if (lr_end > 0) j["lr_end"] = lr_end;
   if (drop_repeats) j["drop_repeats"] = true;
@@ -304,6 +305,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
       t.mirror = o.mirror;
       t.relabel = o.relabel;
       t.frame_instructions = o.frame_instructions;
+      t.relabel_draw = o.relabel_draw;
       t.previous_action = o.previous_action;
       t.drop_repeats = o.drop_repeats;
       t.val_fraction = o.val_fraction;

@@ -27,6 +27,7 @@
 #include "train/learned_policy.hpp"
 #include "train/loss.hpp"
 #include "train/model.hpp"
+#include "train/relabel.hpp"
 
 namespace raygate::train {
 
@@ -57,6 +58,7 @@ struct DaggerOptions {
   bool mirror = false;             // mirrored training states (TrainOptions::mirror); direct oracle only
   double relabel = 0;              // share of training states relabelled (TrainOptions::relabel)
   int frame_instructions = 1;      // instructions per training frame (TrainOptions::frame_instructions)
+  RelabelDraw relabel_draw = RelabelDraw::instruction;  // TrainOptions::relabel_draw
   bool previous_action = false;    // the network also reads the previous action (TrainOptions)
   bool drop_repeats = false;       // train on each distinct state of an episode once (TrainOptions)
   // How the learner acts in its share of the steps. sample: as the table evaluates it, so that

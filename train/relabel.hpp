@@ -9,6 +9,7 @@
 // that follows its instruction meets. Test instructions are never used (zero-shot
 // stays zero-shot). docs/training.md: what it does to accuracy.
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "generator/config.hpp"
@@ -20,7 +21,17 @@ namespace raygate::train {
 struct RelabelChoice {
   int instruction_id = 0;
   uint8_t label = 0;  // 0 turn left, 1 turn right, 2 forward
+  uint8_t slot = 0;   // the scene's object the instruction picks out
 };
+
+// How a relabelled choice is drawn. instruction: uniformly among the state's choices.
+// object: a uniformly drawn object of the scene first, then one of its instructions, and a
+// frame's extra choices spread over as many objects as it has. Objects that many
+// instructions name (a scene's torches and pillars: by colour, size, both) otherwise crowd
+// out those that few name (keycards, skullkeys), which are also the hardest to see.
+enum class RelabelDraw { instruction, object };
+RelabelDraw parse_relabel_draw(const std::string& s);  // throws std::invalid_argument
+const char* relabel_draw_name(RelabelDraw d);
 
 class Relabels {
  public:
@@ -40,19 +51,23 @@ class Relabels {
 };
 
 // Which choice each of an epoch's samples shows: with probability `share` one of the other
-// choices of its state (uniformly), else the recorded one (0). Seeded by (seed, epoch) like
-// the shuffle, so resume needs no state beyond them.
+// choices of its state (drawn as `draw` says), else the recorded one (0). Seeded by
+// (seed, epoch) like the shuffle, so resume needs no state beyond them.
 std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states, double share,
-                                   uint64_t seed, int epoch);
+                                   uint64_t seed, int epoch, RelabelDraw draw = RelabelDraw::instruction);
 
 // "No choice" in extra_choices' table (a state with fewer choices than asked for).
 inline constexpr uint32_t kNoChoice = 0xffffffffu;
 
 // Up to `extra` more choices per state, shown with the same frame (the frame's
-// convolutions then serve all of them; TrainOptions::frame_instructions): drawn uniformly
-// without replacement among the state's choices other than plan[i], kNoChoice where it has
-// fewer. [states.size() * extra], state by state; seeded by (seed, epoch) like the plan.
+// convolutions then serve all of them; TrainOptions::frame_instructions), without
+// replacement among the state's choices other than plan[i], kNoChoice where it has fewer.
+// instruction: drawn uniformly. object: one choice of each object in a random order of the
+// objects, those of plan[i]'s object last, then a second of each, and so on (each object's
+// own choices in a random order). [states.size() * extra], state by state; seeded by
+// (seed, epoch) like the plan.
 std::vector<uint32_t> extra_choices(const Relabels& relabels, const std::vector<StateRef>& states,
-                                    const std::vector<uint32_t>& plan, int extra, uint64_t seed, int epoch);
+                                    const std::vector<uint32_t>& plan, int extra, uint64_t seed, int epoch,
+                                    RelabelDraw draw = RelabelDraw::instruction);
 
 }  // namespace raygate::train

@@ -174,6 +174,7 @@ void require_same_run(const std::string& path, const TrainOptions& now, const Tr
   differs("--mirror", now.mirror ? "true" : "false", then.mirror ? "true" : "false");
   differs("--relabel", num(now.relabel), num(then.relabel));
   differs("--frame-instructions", std::to_string(now.frame_instructions), std::to_string(then.frame_instructions));
+  differs("--relabel-draw", relabel_draw_name(now.relabel_draw), relabel_draw_name(then.relabel_draw));
   differs("--previous-action", now.previous_action ? "true" : "false", then.previous_action ? "true" : "false");
   differs("--drop-repeats", now.drop_repeats ? "true" : "false", then.drop_repeats ? "true" : "false");
 }
@@ -225,6 +226,7 @@ std::string TrainOptions::to_json() const {
                {"mirror", mirror},
                {"relabel", relabel},
                {"frame_instructions", frame_instructions},
+               {"relabel_draw", relabel_draw_name(relabel_draw)},
                {"previous_action", previous_action},
                {"drop_repeats", drop_repeats},
                {"warm_start", warm_start}})
@@ -253,6 +255,7 @@ TrainOptions TrainOptions::from_json(const std::string& text) {
     if (j.contains("mirror")) o.mirror = j["mirror"].get<bool>();
     if (j.contains("relabel")) o.relabel = j["relabel"].get<double>();
     if (j.contains("frame_instructions")) o.frame_instructions = j["frame_instructions"].get<int>();
+    if (j.contains("relabel_draw")) o.relabel_draw = parse_relabel_draw(j["relabel_draw"].get<std::string>());
     if (j.contains("previous_action")) o.previous_action = j["previous_action"].get<bool>();
     if (j.contains("drop_repeats")) o.drop_repeats = j["drop_repeats"].get<bool>();
   } catch (const json::exception& e) {
@@ -403,10 +406,10 @@ TrainResult train(const TrainOptions& options) {
     {  // The stream's reader thread ends with this scope.
       std::vector<StateRef> order = shuffled(split.train, options.seed, epoch);
       std::vector<uint32_t> choice =
-          relabels ? relabel_plan(*relabels, order, options.relabel, options.seed, epoch) : std::vector<uint32_t>{};
+          relabels ? relabel_plan(*relabels, order, options.relabel, options.seed, epoch, options.relabel_draw) : std::vector<uint32_t>{};
       const int extra = options.frame_instructions - 1;
       std::vector<uint32_t> more =
-          extra > 0 ? extra_choices(*relabels, order, choice, extra, options.seed, epoch) : std::vector<uint32_t>{};
+          extra > 0 ? extra_choices(*relabels, order, choice, extra, options.seed, epoch, options.relabel_draw) : std::vector<uint32_t>{};
       BatchStream stream(data, std::move(order), batch, options.prefetch, FrameLayout::hwc,
                          options.mirror ? mirror_plan(split.train.size(), options.seed, epoch) : std::vector<uint8_t>{},
                          relabels.get(), std::move(choice), extra, std::move(more));

@@ -12,6 +12,7 @@
 
 #include "train/loss.hpp"
 #include "train/model.hpp"
+#include "train/relabel.hpp"
 
 namespace raygate::train {
 
@@ -47,6 +48,9 @@ struct TrainOptions {
   // teaches several instructions for little more than the cost of one; the loss is the mean
   // over all of a batch's (frame, instruction) samples. 1: one sample per frame.
   int frame_instructions = 1;
+  // How the relabelled and extra choices are drawn: uniformly among the instructions, or an
+  // object of the scene first (train/relabel.hpp, RelabelDraw).
+  RelabelDraw relabel_draw = RelabelDraw::instruction;
   // The network also reads the previous action (ModelConfig::previous_action).
   bool previous_action = false;
   // Leave out the states that repeat an earlier one of their episode as a training sample
