@@ -15,9 +15,9 @@ namespace raygate::app {
 namespace {
 
 struct DaggerFlags {
-  std::string relabel_draw = "instruction";
   train::DaggerOptions options;
   std::string algo = "dagger", model = "ga", mode = "easy", loss = "huber", learner_actions = "greedy";
+  std::string relabel_draw = "instruction";
   long long seed = 1;
   int eval_episodes = 100;
   bool quiet = false, json = false;

@@ -14,9 +14,8 @@ namespace raygate::app {
 namespace {
 
 struct TrainFlags {
-  std::string relabel_draw = "instruction";
   train::TrainOptions options;
-  std::string model = "ga", loss = "huber";
+  std::string model = "ga", loss = "huber", relabel_draw = "instruction";
   bool quiet = false, json = false, no_prefetch = false;
 };
 

@@ -226,12 +226,20 @@ std::string to_markdown(const TableResult& t) {
          << fixed(ga->zsl.accuracy) << (ga->zsl.accuracy > concat->zsl.accuracy ? " > " : " <= ")
          << fixed(concat->zsl.accuracy) << "\n";
     }
-  // Cells of one table can come from several runs (the table resumes finished cells).
+  // A table's cells can come from several runs and machines (it takes finished cells as they are).
   std::map<std::string, int> ran;
   for (const CellResult& c : t.cells)
     if (!c.gemm.empty())
       ran["GEMM kernel " + c.gemm + " at " + std::to_string(c.threads) + (c.threads == 1 ? " thread" : " threads")]++;
-  for (const auto& [how, cells] : ran) md << "- trained with " << how << ": " << cells << (cells == 1 ? " cell\n" : " cells\n");
+  if (!ran.empty()) {
+    md << "\nTrained with ";
+    const char* sep = "";
+    for (const auto& [how, cells] : ran) {
+      md << sep << how << " (" << cells << (cells == 1 ? " cell)" : " cells)");
+      sep = ", ";
+    }
+    md << ".\n";
+  }
   if (t.wall_seconds > 0) md << "\nWall time of this run: " << fixed(t.wall_seconds / 60, 1) << " min";
   double cells_seconds = 0;
   for (const CellResult& c : t.cells) cells_seconds += c.wall_seconds;

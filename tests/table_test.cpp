@@ -34,9 +34,9 @@ TableResult sample_table() {
   t.modes = {"easy"};
   // Inserted out of the paper's order: the writers must sort rows.
   t.cells.push_back({"dagger", "ga", "easy", score(96, 100, 0.9016, 0.9843), score(88, 100, 0.8018, 0.9282),
-                     {0.5, 0.8, 0.9, 0.96}, 120, "cells/dagger-ga-easy", {}, {}});
+                     {0.5, 0.8, 0.9, 0.96}, 120, "cells/dagger-ga-easy", {}, {}, "", 0, ""});
   t.cells.push_back({"bc", "concat", "easy", score(80, 100, 0.7112, 0.8666), score(60, 100, 0.5020, 0.6906),
-                     {0.4, 0.6, 0.7, 0.8}, 100, "cells/bc-concat-easy", {}, {}});
+                     {0.4, 0.6, 0.7, 0.8}, 100, "cells/bc-concat-easy", {}, {}, "", 0, ""});
   t.oracle.push_back({"easy", "direct", score(100, 100, 0.9630, 1.0), score(100, 100, 0.9630, 1.0)});
   return t;
 }
@@ -78,8 +78,8 @@ TEST(TableTest, MarkdownHasThePaperLayout) {
 TEST(TableTest, MarkdownCoversSeveralModes) {
   TableResult t = sample_table();
   t.modes = {"easy", "hard"};
-  t.cells.push_back({"dagger", "ga", "hard", score(30, 100, 0.2, 0.4), score(25, 100, 0.2, 0.3), {}, 0, "", {}, {}});
-  t.cells.push_back({"dagger", "concat", "hard", score(20, 100, 0.1, 0.3), score(10, 100, 0.05, 0.2), {}, 0, "", {}, {}});
+  t.cells.push_back({"dagger", "ga", "hard", score(30, 100, 0.2, 0.4), score(25, 100, 0.2, 0.3), {}, 0, "", {}, {}, "", 0, ""});
+  t.cells.push_back({"dagger", "concat", "hard", score(20, 100, 0.1, 0.3), score(10, 100, 0.05, 0.2), {}, 0, "", {}, {}, "", 0, ""});
   std::string md = to_markdown(t);
   EXPECT_NE(md.find("| model | easy MT | easy ZSL | paper easy | hard MT | hard ZSL | paper hard |"), std::string::npos);
   // A missing cell prints "-"; the paper's number is still there.
@@ -165,7 +165,7 @@ TEST(TableTest, JsonRoundTripsCells) {
   EXPECT_EQ(c.gemm, "eigen");
   EXPECT_EQ(c.threads, 1);
   EXPECT_EQ(c.finished, "2026-12-18T05:40Z");
-  EXPECT_NE(to_markdown(t).find("- trained with GEMM kernel eigen at 1 thread: 1 cell\n"), std::string::npos);
+  EXPECT_NE(to_markdown(t).find("\nTrained with GEMM kernel eigen at 1 thread (1 cell).\n"), std::string::npos);
 }
 
 TEST(TableTest, WritesAllFourFiles) {
@@ -416,8 +416,8 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
                                  std::regex("20[0-9]{2}-[01][0-9]-[0-3][0-9]T[0-2][0-9]:[0-5][0-9]Z")))
         << c["ran"];
   }
-  EXPECT_NE(out.find(std::string("- trained with GEMM kernel ") +
-                     train::nn::gemm_backend_name(train::nn::gemm_backend()) + " at 2 threads: 4 cells"),
+  EXPECT_NE(out.find(std::string("Trained with GEMM kernel ") +
+                     train::nn::gemm_backend_name(train::nn::gemm_backend()) + " at 2 threads (4 cells)."),
             std::string::npos)
       << out;
   // Each DAgger cell takes round 1 (beta 1) from the BC cell of its model.
