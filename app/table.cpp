@@ -12,7 +12,7 @@ namespace {
 struct TableFlags {
   std::string config, out;
   int threads = 0;
-  bool quiet = false;
+  bool quiet = false, finished_only = false;
 };
 
 void add_table(CLI::App& root) {
@@ -28,6 +28,8 @@ void add_table(CLI::App& root) {
       ->required();
   cmd->add_option("--out", f->out, "Results folder")->required();
   cmd->add_option("--threads", f->threads, "Threads (0 = all cores)")->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--finished-only", f->finished_only,
+                "Train nothing: write the table of the cells finished earlier in OUT, the others shown as '-'");
   cmd->add_flag("--quiet", f->quiet, "No progress on stderr");
   cmd->callback([f] {
     eval::TableRunOptions o;
@@ -35,8 +37,10 @@ void add_table(CLI::App& root) {
     o.out_dir = f->out;
     o.threads = thread_count(f->threads);
     o.progress = !f->quiet;
+    o.finished_only = f->finished_only;
     o.command = "raygate table --config " + f->config + " --out " + f->out +
-                (f->threads ? " --threads " + std::to_string(f->threads) : std::string());
+                (f->threads ? " --threads " + std::to_string(f->threads) : std::string()) +
+                (f->finished_only ? " --finished-only" : "");
     const eval::TableResult t = eval::run_table(o);
     std::printf("%s", eval::to_markdown(t).c_str());
   });

@@ -180,6 +180,10 @@ TableResult run_table(const TableRunOptions& options) {
       t.cells.push_back(cell);
       continue;
     }
+    if (options.finished_only) {
+      say(options.progress, label + ": not finished, left out (--finished-only)");
+      continue;
+    }
     say(options.progress, label + ": " + std::to_string(c.rounds) + " rounds of " +
                               std::to_string(c.episodes_per_round.for_mode(mode)) + " episodes, " +
                               std::to_string(c.epochs.for_mode(mode)) + " epochs each");

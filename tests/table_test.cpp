@@ -461,6 +461,25 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
   EXPECT_EQ(body(kept_out), body(out));
   EXPECT_FALSE(fs::exists(kept / "cells" / "dagger-ga-easy" / "final.h5")) << "nothing was trained";
 
+  // With a cell still to run, --finished-only writes the table of the others and trains nothing.
+  fs::remove(kept / "cells" / "bc-ga-easy" / "result.json");
+  const std::string partial_cmd = std::string(RAYGATE_BINARY) + " table --config " + (dir / "tiny.json").string() +
+                                  " --out " + kept.string() + " --threads 1 --finished-only >" +
+                                  (dir / "partial.out").string() + " 2>" + (dir / "partial.err").string();
+  ASSERT_EQ(WEXITSTATUS(std::system(partial_cmd.c_str())), 0);
+  auto slurp = [](const fs::path& p) {
+    std::ifstream f(p);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  };
+  const std::string partial = slurp(dir / "partial.out"), partial_err = slurp(dir / "partial.err");
+  EXPECT_EQ(partial.find("| BC GA |"), std::string::npos) << "a row only for cells that finished\n" << partial;
+  EXPECT_NE(partial.find("| BC Concat | 0."), std::string::npos) << partial;
+  EXPECT_NE(partial.find("| DAgger GA | 0."), std::string::npos) << partial;
+  EXPECT_NE(partial_err.find("BC GA easy: not finished, left out"), std::string::npos) << partial_err;
+  EXPECT_EQ(partial_err.find("generating"), std::string::npos) << partial_err;
+  EXPECT_FALSE(fs::exists(kept / "cells" / "bc-ga-easy" / "result.json"));
+  EXPECT_TRUE(fs::is_empty(kept / "cells" / "bc-ga-easy")) << "nothing written for the missing cell";
+
   // Sampled actions change only the evaluation: every cell is scored again without
   // training, and its greedy scores are the first run's (same networks, same maps).
   nlohmann::json sampled = preset;
