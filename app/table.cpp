@@ -29,7 +29,8 @@ void add_table(CLI::App& root) {
   cmd->add_option("--out", f->out, "Results folder")->required();
   cmd->add_option("--threads", f->threads, "Threads (0 = all cores)")->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_flag("--finished-only", f->finished_only,
-                "Train nothing: write the table of the cells finished earlier in OUT, the others shown as '-'");
+                "Train nothing: write the table of the cells finished earlier in OUT; the others are left out "
+                "('-' in a row that has other cells)");
   cmd->add_flag("--quiet", f->quiet, "No progress on stderr");
   cmd->callback([f] {
     eval::TableRunOptions o;

@@ -132,8 +132,9 @@ struct TableRunOptions {
   int threads = 0;        // 0: all cores
   bool progress = true;   // progress lines on stderr
   std::string command;    // for the Markdown header
-  // Train nothing: the table of the cells finished earlier, the others left out ("-"). For
-  // a table kept as its cells' result files (docs/tables/full) while cells are still to run.
+  // Train nothing: the table of the cells finished earlier, the others left out ("-" in a row
+  // that has other cells). For a table kept as its cells' result files (docs/tables/full)
+  // while cells are still to run.
   bool finished_only = false;
 };
 
