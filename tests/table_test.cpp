@@ -382,9 +382,10 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
   std::ofstream(dir / "tiny.json") << preset.dump();
   const std::string cmd = std::string(RAYGATE_BINARY) + " table --config " + (dir / "tiny.json").string() +
                           " --out " + (dir / "results").string() + " --threads 2";
-  auto run = [&](const std::string& tag) {
+  // Runs `command` (the preset's table by default), its output kept under `tag`.
+  auto run = [&](const std::string& tag, const std::string& command = "") {
     const std::string out = (dir / (tag + ".out")).string(), err = (dir / (tag + ".err")).string();
-    const int status = std::system((cmd + " >" + out + " 2>" + err).c_str());
+    const int status = std::system(((command.empty() ? cmd : command) + " >" + out + " 2>" + err).c_str());
     auto slurp = [](const std::string& p) {
       std::ifstream f(p);
       return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -445,13 +446,9 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
   }
   fs::copy_file(dir / "results" / "oracle-easy.json", kept / "oracle-easy.json");
   const std::string kept_cmd = std::string(RAYGATE_BINARY) + " table --config " + (dir / "tiny.json").string() +
-                               " --out " + kept.string() + " --threads 1 >" + (dir / "kept.out").string() + " 2>" +
-                               (dir / "kept.err").string();
-  ASSERT_EQ(WEXITSTATUS(std::system(kept_cmd.c_str())), 0);
-  const std::string kept_out = [&] {
-    std::ifstream f(dir / "kept.out");
-    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  }();
+                               " --out " + kept.string() + " --threads 1";
+  auto [kept_code, kept_out, kept_err] = run("kept", kept_cmd);
+  ASSERT_EQ(kept_code, 0) << kept_err;
   // The same table from the model rows to the wall-time line (the command above differs).
   auto body = [](const std::string& s) {
     const size_t from = s.find("| model |");
@@ -463,15 +460,8 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
 
   // With a cell still to run, --finished-only writes the table of the others and trains nothing.
   fs::remove(kept / "cells" / "bc-ga-easy" / "result.json");
-  const std::string partial_cmd = std::string(RAYGATE_BINARY) + " table --config " + (dir / "tiny.json").string() +
-                                  " --out " + kept.string() + " --threads 1 --finished-only >" +
-                                  (dir / "partial.out").string() + " 2>" + (dir / "partial.err").string();
-  ASSERT_EQ(WEXITSTATUS(std::system(partial_cmd.c_str())), 0);
-  auto slurp = [](const fs::path& p) {
-    std::ifstream f(p);
-    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  };
-  const std::string partial = slurp(dir / "partial.out"), partial_err = slurp(dir / "partial.err");
+  auto [partial_code, partial, partial_err] = run("partial", kept_cmd + " --finished-only");
+  ASSERT_EQ(partial_code, 0) << partial_err;
   EXPECT_EQ(partial.find("| BC GA |"), std::string::npos) << "a row only for cells that finished\n" << partial;
   EXPECT_NE(partial.find("| BC Concat | 0."), std::string::npos) << partial;
   EXPECT_NE(partial.find("| DAgger GA | 0."), std::string::npos) << partial;
