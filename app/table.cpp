@@ -1,17 +1,22 @@
 // raygate table: the paper's accuracy table from an experiment preset (eval/table.hpp).
+#include <algorithm>
 #include <cstdio>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "app/command.hpp"
 #include "app/env_flags.hpp"
 #include "eval/table.hpp"
+#include "eval/table_jobs.hpp"
 
 namespace raygate::app {
 namespace {
 
 struct TableFlags {
   std::string config, out;
-  int threads = 0;
+  int threads = 0, jobs = 1;
+  std::vector<std::string> cells;
   bool quiet = false, finished_only = false;
 };
 
@@ -27,22 +32,49 @@ void add_table(CLI::App& root) {
   cmd->add_option("--config", f->config, "Experiment preset JSON (data/experiments/small.json, full.json)")
       ->required();
   cmd->add_option("--out", f->out, "Results folder")->required();
-  cmd->add_option("--threads", f->threads, "Threads (0 = all cores)")->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--threads", f->threads, "Threads (0 = all cores); with --jobs, each cell's (0: the cores shared out)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  auto* jobs = cmd->add_option("--jobs", f->jobs,
+                               "Cells trained side by side, each in a process of its own (its progress in "
+                               "OUT/cells/CELL/log.txt, its round lines here); 1: one after the other in this process. "
+                               "On 2 cores, --jobs 2 --threads 1 finishes sooner than --threads 2, with other networks "
+                               "(training is bitwise reproducible per thread count)")
+                   ->capture_default_str()
+                   ->check(CLI::PositiveNumber);
+  auto* cell = cmd->add_option("--cell", f->cells,
+                               "Train only this cell (repeatable), named as its folder in OUT/cells: ALGO-MODEL-MODE, "
+                               "e.g. dagger-ga-hard; the others are left out unless finished earlier");
   cmd->add_flag("--finished-only", f->finished_only,
                 "Train nothing: write the table of the cells finished earlier in OUT; the others are left out "
-                "('-' in a row that has other cells)");
+                "('-' in a row that has other cells)")
+      ->excludes(jobs)
+      ->excludes(cell);
   cmd->add_flag("--quiet", f->quiet, "No progress on stderr");
   cmd->callback([f] {
     eval::TableRunOptions o;
     o.config = eval::ExperimentConfig::load(f->config);
     o.out_dir = f->out;
-    o.threads = thread_count(f->threads);
+    // Side by side, the cores are shared out unless --threads says otherwise.
+    o.threads = f->threads == 0 && f->jobs > 1 ? std::max(1, thread_count(0) / f->jobs) : thread_count(f->threads);
     o.progress = !f->quiet;
     o.finished_only = f->finished_only;
+    o.only_cells = f->cells;
     o.command = "raygate table --config " + f->config + " --out " + f->out +
                 (f->threads ? " --threads " + std::to_string(f->threads) : std::string()) +
+                (f->jobs > 1 ? " --jobs " + std::to_string(f->jobs) : std::string()) +
                 (f->finished_only ? " --finished-only" : "");
-    const eval::TableResult t = eval::run_table(o);
+    for (const std::string& c : f->cells) o.command += " --cell " + c;
+    eval::TableResult t;
+    if (f->jobs > 1) {
+      eval::TableJobsOptions j;
+      j.run = o;
+      j.config_path = f->config;
+      j.jobs = f->jobs;
+      t = eval::run_table_jobs(j);
+    } else {
+      t = eval::run_table(o);
+    }
     std::printf("%s", eval::to_markdown(t).c_str());
   });
 }

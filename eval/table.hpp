@@ -136,9 +136,17 @@ struct TableRunOptions {
   // that has other cells). For a table kept as its cells' result files (docs/tables/full)
   // while cells are still to run.
   bool finished_only = false;
+  // Train only these cells (names as in cells/, e.g. "dagger-ga-hard"); the others are left
+  // out unless finished earlier, as with finished_only. Empty: every cell. A name that is not
+  // a cell of the preset is an error.
+  std::vector<std::string> only_cells;
 };
 
 TableResult run_table(const TableRunOptions& options);
+
+// The preset's cells in the table's order (mode by mode, BC before DAgger, Concat before GA),
+// named as their folders in cells/: "bc-concat-easy", ...
+std::vector<std::string> cell_names(const ExperimentConfig& c);
 
 // The BC/DAgger run of one cell: the preset's settings, with the mode's own value of each
 // per-mode key (episodes_per_round, epochs, oracle, mirror, drop_repeats).

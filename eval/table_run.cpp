@@ -11,6 +11,7 @@
 #include <optional>
 #include <tuple>
 
+#include "dataset/error_text.hpp"
 #include "eval/accuracy.hpp"
 #include "eval/checkpoint_accuracy.hpp"
 #include "eval/table.hpp"
@@ -73,7 +74,24 @@ json eval_key(const ExperimentConfig& c) {
   return key;
 }
 
+// The cells, mode by mode, in the paper's row order: (algo, model, mode).
+std::vector<std::tuple<std::string, std::string, std::string>> cell_grid(const ExperimentConfig& c) {
+  std::vector<std::tuple<std::string, std::string, std::string>> grid;
+  for (const std::string& mode : c.modes)
+    for (const char* algo : {"bc", "dagger"})
+      for (const char* model : {"concat", "ga"})
+        if (std::count(c.algos.begin(), c.algos.end(), algo) && std::count(c.models.begin(), c.models.end(), model))
+          grid.emplace_back(algo, model, mode);
+  return grid;
+}
+
 }  // namespace
+
+std::vector<std::string> cell_names(const ExperimentConfig& c) {
+  std::vector<std::string> names;
+  for (const auto& [algo, model, mode] : cell_grid(c)) names.push_back(algo + "-" + model + "-" + mode);
+  return names;
+}
 
 train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& algo, const std::string& model,
                                   const std::string& mode, const std::string& run_dir, int threads, bool progress) {
@@ -108,6 +126,13 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
 TableResult run_table(const TableRunOptions& options) {
   const ExperimentConfig& c = options.config;
   c.validate();
+  const std::vector<std::string> names = cell_names(c);
+  for (const std::string& wanted : options.only_cells)
+    if (!std::count(names.begin(), names.end(), wanted)) {
+      std::string all;
+      for (const std::string& n : names) all += (all.empty() ? "" : ", ") + n;
+      throw std::invalid_argument("no cell " + wanted + " in preset " + quoted(c.name) + " (its cells: " + all + ")");
+    }
   const auto start = Clock::now();
   fs::create_directories(fs::path(options.out_dir) / "cells");
   write_json(fs::path(options.out_dir) / "experiment.json", c.to_json());
@@ -152,12 +177,7 @@ TableResult run_table(const TableRunOptions& options) {
   }
 
   // The cells, mode by mode, in the paper's row order.
-  std::vector<std::tuple<std::string, std::string, std::string>> grid;
-  for (const std::string& mode : c.modes)
-    for (const char* algo : {"bc", "dagger"})
-      for (const char* model : {"concat", "ga"})
-        if (std::count(c.algos.begin(), c.algos.end(), algo) && std::count(c.models.begin(), c.models.end(), model))
-          grid.emplace_back(algo, model, mode);
+  const std::vector<std::tuple<std::string, std::string, std::string>> grid = cell_grid(c);
 
   for (size_t k = 0; k < grid.size(); ++k) {
     // Plain copies: lambdas below capture them (structured bindings cannot be captured in C++17).
@@ -182,6 +202,10 @@ TableResult run_table(const TableRunOptions& options) {
     }
     if (options.finished_only) {
       say(options.progress, label + ": not finished, left out (--finished-only)");
+      continue;
+    }
+    if (!options.only_cells.empty() && !std::count(options.only_cells.begin(), options.only_cells.end(), name)) {
+      say(options.progress, label + ": not finished, left out (not a --cell)");
       continue;
     }
     say(options.progress, label + ": " + std::to_string(c.rounds) + " rounds of " +

@@ -8,5 +8,10 @@ cd "$(dirname "$0")/.."
 preset=${1:-small}
 bash scripts/build.sh
 build=${RAYGATE_BUILD_DIR:-build}
-"$build/raygate" table --config "data/experiments/$preset.json" --out "results/$preset" --threads "$(nproc)"
+# Two cells side by side, the cores shared between them: on 2 cores, two cells at 1 thread
+# each finish sooner than one after the other at 2 threads (docs/experiments.md).
+cores=$(nproc)
+jobs=$(( cores >= 2 ? 2 : 1 ))
+"$build/raygate" table --config "data/experiments/$preset.json" --out "results/$preset" --jobs "$jobs" \
+  --threads "$(( cores / jobs ))"
 cat "results/$preset/accuracy.md"

@@ -369,28 +369,60 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
 namespace raygate::eval {
 namespace {
 
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+// Runs a shell command, its output kept in dir/TAG.out and dir/TAG.err: (exit status, stdout, stderr).
+std::tuple<int, std::string, std::string> run_command(const fs::path& dir, const std::string& tag,
+                                                      const std::string& command) {
+  const fs::path out = dir / (tag + ".out"), err = dir / (tag + ".err");
+  const int status = std::system((command + " >" + out.string() + " 2>" + err.string()).c_str());
+  return std::make_tuple(WEXITSTATUS(status), slurp(out), slurp(err));
+}
+
+// The whole grid (BC/DAgger x Concat/GA on easy) at a tiny size.
+const nlohmann::json kTinyPreset = {{"name", "tiny"},          {"modes", {"easy"}}, {"rounds", 2},
+                                    {"episodes_per_round", 6}, {"epochs", 1},       {"eval_episodes", 5},
+                                    {"curve_eval_episodes", 3}, {"seed", 4},        {"batch", 8},
+                                    {"env", {{"width", 64}, {"height", 48}}}};
+
+// A fresh folder holding tiny.json.
+fs::path tiny_folder(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("raygate_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "tiny.json") << kTinyPreset.dump();
+  return dir;
+}
+
+std::string table_command(const fs::path& dir, const fs::path& out, const std::string& flags) {
+  return std::string(RAYGATE_BINARY) + " table --config " + (dir / "tiny.json").string() + " --out " + out.string() +
+         " " + flags;
+}
+
+// A printed table from its model rows to the wall-time line (the command above it differs).
+std::string table_body(const std::string& s) {
+  const size_t from = s.find("| model |");
+  return from == std::string::npos ? std::string() : s.substr(from, s.find("Wall time") - from);
+}
+
+size_t count_of(const std::string& text, const std::string& part) {
+  size_t n = 0;
+  for (size_t p = 0; (p = text.find(part, p)) != std::string::npos; p += part.size()) ++n;
+  return n;
+}
+
 // The whole grid at a tiny size through the command line: every file written, the table
 // printed, and a rerun that recomputes nothing.
 TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
-  fs::path dir = fs::temp_directory_path() / ("raygate_table_run_" + std::to_string(getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  const nlohmann::json preset = {{"name", "tiny"},       {"modes", {"easy"}},      {"rounds", 2},
-                                 {"episodes_per_round", 6}, {"epochs", 1},       {"eval_episodes", 5},
-                                 {"curve_eval_episodes", 3}, {"seed", 4},         {"batch", 8},
-                                 {"env", {{"width", 64}, {"height", 48}}}};
-  std::ofstream(dir / "tiny.json") << preset.dump();
-  const std::string cmd = std::string(RAYGATE_BINARY) + " table --config " + (dir / "tiny.json").string() +
-                          " --out " + (dir / "results").string() + " --threads 2";
+  const fs::path dir = tiny_folder("table_run");
+  const nlohmann::json& preset = kTinyPreset;
+  const std::string cmd = table_command(dir, dir / "results", "--threads 2");
   // Runs `command` (the preset's table by default), its output kept under `tag`.
   auto run = [&](const std::string& tag, const std::string& command = "") {
-    const std::string out = (dir / (tag + ".out")).string(), err = (dir / (tag + ".err")).string();
-    const int status = std::system(((command.empty() ? cmd : command) + " >" + out + " 2>" + err).c_str());
-    auto slurp = [](const std::string& p) {
-      std::ifstream f(p);
-      return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    };
-    return std::make_tuple(WEXITSTATUS(status), slurp(out), slurp(err));
+    return run_command(dir, tag, command.empty() ? cmd : command);
   };
   auto [code, out, err] = run("first");
   ASSERT_EQ(code, 0) << err;
@@ -422,16 +454,12 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
             std::string::npos)
       << out;
   // Each DAgger cell takes round 1 (beta 1) from the BC cell of its model.
-  size_t copied = 0;
-  for (size_t p = 0; (p = err.find("the same as BC's round 1, copied from", p)) != std::string::npos; ++p) ++copied;
-  EXPECT_EQ(copied, 2u) << err;
+  EXPECT_EQ(count_of(err, "the same as BC's round 1, copied from"), 2u) << err;
   const auto mtime = fs::last_write_time(dir / "results" / "cells" / "dagger-ga-easy" / "final.h5");
 
   auto [code2, out2, err2] = run("second");
   ASSERT_EQ(code2, 0) << err2;
-  size_t skipped = 0;
-  for (size_t p = 0; (p = err2.find("finished earlier", p)) != std::string::npos; ++p) ++skipped;
-  EXPECT_EQ(skipped, 4u) << err2;
+  EXPECT_EQ(count_of(err2, "finished earlier"), 4u) << err2;
   EXPECT_EQ(err2.find("generating"), std::string::npos) << err2;
   EXPECT_EQ(fs::last_write_time(dir / "results" / "cells" / "dagger-ga-easy" / "final.h5"), mtime);
   // The same table, but for the wall-time line.
@@ -445,17 +473,11 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
     fs::copy_file(dir / "results" / "cells" / cell / "result.json", kept / "cells" / cell / "result.json");
   }
   fs::copy_file(dir / "results" / "oracle-easy.json", kept / "oracle-easy.json");
-  const std::string kept_cmd = std::string(RAYGATE_BINARY) + " table --config " + (dir / "tiny.json").string() +
-                               " --out " + kept.string() + " --threads 1";
+  const std::string kept_cmd = table_command(dir, kept, "--threads 1");
   auto [kept_code, kept_out, kept_err] = run("kept", kept_cmd);
   ASSERT_EQ(kept_code, 0) << kept_err;
-  // The same table from the model rows to the wall-time line (the command above differs).
-  auto body = [](const std::string& s) {
-    const size_t from = s.find("| model |");
-    return from == std::string::npos ? std::string() : s.substr(from, s.find("Wall time") - from);
-  };
-  EXPECT_FALSE(body(out).empty()) << out;
-  EXPECT_EQ(body(kept_out), body(out));
+  EXPECT_FALSE(table_body(out).empty()) << out;
+  EXPECT_EQ(table_body(kept_out), table_body(out));
   EXPECT_FALSE(fs::exists(kept / "cells" / "dagger-ga-easy" / "final.h5")) << "nothing was trained";
 
   // With a cell still to run, --finished-only writes the table of the others and trains nothing.
@@ -490,6 +512,82 @@ TEST(TableRunTest, RunsTheGridAndResumesWithoutRecomputing) {
     EXPECT_EQ(j3["cells"][i]["mt"]["episodes"].get<int>(), 5);
     EXPECT_EQ(j3["cells"][i]["curve"], j["cells"][i]["curve"]) << i;  // the curve stays greedy
   }
+  fs::remove_all(dir);
+}
+
+// --jobs 2 trains the cells two at a time, each in its own process: the same networks as one
+// after the other at the same thread count, so the same table; a rerun trains nothing.
+TEST(TableRunTest, JobsTrainTheSameCellsSideBySide) {
+  const fs::path dir = tiny_folder("table_jobs");
+  auto [serial_code, serial, serial_err] = run_command(dir, "serial", table_command(dir, dir / "serial", "--threads 1"));
+  ASSERT_EQ(serial_code, 0) << serial_err;
+  const std::string jobs_cmd = table_command(dir, dir / "jobs", "--threads 1 --jobs 2");
+  auto [code, out, err] = run_command(dir, "jobs", jobs_cmd);
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_FALSE(table_body(serial).empty()) << serial;
+  EXPECT_EQ(table_body(out), table_body(serial));
+  EXPECT_EQ(table_body(slurp(dir / "jobs" / "accuracy.md")), table_body(slurp(dir / "serial" / "accuracy.md")));
+  EXPECT_NE(slurp(dir / "jobs" / "accuracy.md").find("--threads 1 --jobs 2"), std::string::npos) << "its command";
+  EXPECT_NE(err.find("0 cells finished earlier, 4 to run, 2 at a time at 1 thread each"), std::string::npos) << err;
+  EXPECT_EQ(count_of(err, ": started (process "), 4u) << err;
+  EXPECT_EQ(count_of(err, "dagger: round 2/2 (dagger ga easy"), count_of(serial_err, "dagger: round 2/2 (dagger ga easy"))
+      << "the cells' round lines are shown here\n" << err;
+  EXPECT_EQ(err.find("epoch 1/1"), std::string::npos) << "the per-epoch lines stay in the logs\n" << err;
+  for (const char* cell : {"bc-concat-easy", "bc-ga-easy", "dagger-concat-easy", "dagger-ga-easy"}) {
+    const std::string log = slurp(dir / "jobs" / "cells" / cell / "log.txt");
+    EXPECT_NE(log.find("epoch 1/1"), std::string::npos) << cell << "\n" << log;
+    EXPECT_TRUE(fs::exists(dir / "jobs" / "cells" / cell / "result.json")) << cell;
+  }
+  auto [again_code, again, again_err] = run_command(dir, "again", jobs_cmd);
+  ASSERT_EQ(again_code, 0) << again_err;
+  EXPECT_NE(again_err.find("4 cells finished earlier, 0 to run"), std::string::npos) << again_err;
+  EXPECT_EQ(again_err.find("started"), std::string::npos) << again_err;
+  EXPECT_EQ(table_body(again), table_body(serial));
+  fs::remove_all(dir);
+}
+
+// A cell that fails stops new cells from starting, the running ones finish, the table of the
+// finished ones is written, and the error names the cell and its log.
+TEST(TableRunTest, JobsStopStartingCellsAfterOneFails) {
+  const fs::path dir = tiny_folder("table_jobs_fail");
+  const fs::path out = dir / "results";
+  // A file where BC GA's shards go: its run cannot make its data folder.
+  fs::create_directories(out / "cells" / "bc-ga-easy");
+  std::ofstream(out / "cells" / "bc-ga-easy" / "data") << "not a folder";
+  auto [code, printed, err] = run_command(dir, "fail", table_command(dir, out, "--threads 1 --jobs 2"));
+  EXPECT_NE(code, 0);
+  const std::string log = (out / "cells" / "bc-ga-easy" / "log.txt").string();
+  EXPECT_NE(err.find("raygate: error: cell bc-ga-easy failed (exit status 1; its log: " + log + ")"), std::string::npos)
+      << err;
+  EXPECT_NE(slurp(log).find("raygate: error: "), std::string::npos) << slurp(log);
+  EXPECT_TRUE(fs::exists(out / "cells" / "bc-concat-easy" / "result.json")) << "the running cell finished";
+  EXPECT_FALSE(fs::exists(out / "cells" / "dagger-concat-easy")) << "no cell started after the failure";
+  EXPECT_FALSE(fs::exists(out / "cells" / "dagger-ga-easy"));
+  const std::string md = slurp(out / "accuracy.md");
+  EXPECT_NE(md.find("| BC Concat | 0."), std::string::npos) << md;
+  EXPECT_EQ(md.find("| BC GA |"), std::string::npos) << md;
+
+  // A cell the preset does not have, and flags that contradict each other, fail at once.
+  auto [bad_code, bad_out, bad_err] = run_command(dir, "bad", table_command(dir, out, "--cell dagger-ga-medium"));
+  EXPECT_NE(bad_code, 0);
+  EXPECT_NE(bad_err.find("raygate: error: no cell dagger-ga-medium in preset 'tiny'"), std::string::npos) << bad_err;
+  auto [both_code, both_out, both_err] = run_command(dir, "both", table_command(dir, out, "--jobs 2 --finished-only"));
+  EXPECT_NE(both_code, 0);
+  EXPECT_NE(both_err.find("raygate: error: --jobs excludes --finished-only"), std::string::npos) << both_err;
+  fs::remove_all(dir);
+}
+
+// --cell trains only the named cells; the others are left out of the table unless finished.
+TEST(TableRunTest, CellTrainsOnlyTheNamedCell) {
+  const fs::path dir = tiny_folder("table_cell");
+  const fs::path out = dir / "results";
+  auto [code, printed, err] = run_command(dir, "cell", table_command(dir, out, "--threads 1 --cell bc-ga-easy"));
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_TRUE(fs::exists(out / "cells" / "bc-ga-easy" / "result.json"));
+  EXPECT_FALSE(fs::exists(out / "cells" / "bc-concat-easy"));
+  EXPECT_NE(err.find("BC Concat easy: not finished, left out (not a --cell)"), std::string::npos) << err;
+  EXPECT_NE(printed.find("| BC GA | 0."), std::string::npos) << printed;
+  EXPECT_EQ(printed.find("| BC Concat |"), std::string::npos) << printed;
   fs::remove_all(dir);
 }
 
