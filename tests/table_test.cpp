@@ -2,13 +2,16 @@
 // paper's numbers, CSV, JSON, the learning-curve PNG) and the experiment presets.
 #include <gtest/gtest.h>
 
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <sstream>
+#include <thread>
 #include <tuple>
 
 #include <opencv2/imgcodecs.hpp>
@@ -574,6 +577,51 @@ TEST(TableRunTest, JobsStopStartingCellsAfterOneFails) {
   auto [both_code, both_out, both_err] = run_command(dir, "both", table_command(dir, out, "--jobs 2 --finished-only"));
   EXPECT_NE(both_code, 0);
   EXPECT_NE(both_err.find("raygate: error: --jobs excludes --finished-only"), std::string::npos) << both_err;
+  fs::remove_all(dir);
+}
+
+// Every process whose command line mentions `part`.
+std::vector<int> processes_mentioning(const std::string& part) {
+  std::vector<int> found;
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::string cmdline = slurp(entry.path() / "cmdline");
+    if (cmdline.find(part) != std::string::npos && std::stoi(name) != getpid()) found.push_back(std::stoi(name));
+  }
+  return found;
+}
+
+// Killing `table --jobs` with SIGKILL takes its cells' processes with it, and a rerun
+// finishes the table.
+TEST(TableRunTest, KillingJobsStopsItsCellsAndARerunFinishes) {
+  const fs::path dir = tiny_folder("table_jobs_kill");
+  const fs::path out = dir / "results";
+  const std::string cmd = table_command(dir, out, "--threads 1 --jobs 2");
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", ("exec " + cmd + " >/dev/null 2>&1").c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const fs::path first_log = out / "cells" / "bc-concat-easy" / "log.txt";
+  for (int i = 0; i < 6000 && !(fs::exists(first_log) && fs::file_size(first_log) > 0); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_TRUE(fs::exists(first_log)) << "no cell started";
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  std::vector<int> left = processes_mentioning(out.string());
+  for (int i = 0; i < 25 && !left.empty(); ++i) {  // half a second: an orphaned cell would train on for longer
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    left = processes_mentioning(out.string());
+  }
+  EXPECT_TRUE(left.empty()) << left.size() << " cell processes outlived the table, e.g. pid " << left[0];
+  auto [code, printed, err] = run_command(dir, "rerun", cmd);
+  ASSERT_EQ(code, 0) << err;
+  for (const char* cell : {"bc-concat-easy", "bc-ga-easy", "dagger-concat-easy", "dagger-ga-easy"})
+    EXPECT_TRUE(fs::exists(out / "cells" / cell / "result.json")) << cell;
+  EXPECT_NE(printed.find("| DAgger GA | 0."), std::string::npos) << printed;
   fs::remove_all(dir);
 }
 
