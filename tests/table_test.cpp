@@ -215,24 +215,26 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
     EXPECT_EQ(c.algos.size(), 2u);
     EXPECT_EQ(c.models.size(), 2u);
   }
-  // The small preset is the full preset's easy column (same settings, same seeds) made
-  // cheaper: 3x the episodes at 4 epochs instead of 15, and its DAgger cells leave out
-  // repeated states (12-23% faster, docs/experiments.md).
+  // The small preset's cells are the full preset's easy cells, option for option, so a
+  // small run is the full table's easy column (docs/tables/full).
   const std::string dir = std::string(RAYGATE_SOURCE_DIR) + "/data/experiments/";
-  ExperimentConfig small = ExperimentConfig::load(dir + "small.json");
-  ExperimentConfig full = ExperimentConfig::load(dir + "full.json");
+  const ExperimentConfig small = ExperimentConfig::load(dir + "small.json");
+  const ExperimentConfig full = ExperimentConfig::load(dir + "full.json");
   EXPECT_EQ(small.modes, std::vector<std::string>{"easy"});
   EXPECT_EQ(full.modes, (std::vector<std::string>{"easy", "medium", "hard"}));
+  for (const char* algo : {"bc", "dagger"})
+    for (const char* model : {"concat", "ga"})
+      EXPECT_EQ(cell_options(small, algo, model, "easy", "run", 1, false).to_json(),
+                cell_options(full, algo, model, "easy", "run", 1, false).to_json())
+          << algo << " " << model;
+  EXPECT_EQ(small.eval_episodes, full.eval_episodes);
+  EXPECT_EQ(small.seed, full.seed);
+  EXPECT_EQ(small.curve_eval_episodes, full.curve_eval_episodes);
+  EXPECT_EQ(small.actions, full.actions);
+  EXPECT_EQ(small.env.to_json(), full.env.to_json());
   EXPECT_TRUE(small.drop_repeats.for_mode("easy"));
-  for (const std::string& mode : full.modes) EXPECT_FALSE(full.drop_repeats.for_mode(mode)) << mode;
-  full.name = small.name;
-  full.modes = small.modes;
-  EXPECT_EQ(small.episodes_per_round.for_mode("easy"), 3 * full.episodes_per_round.for_mode("easy"));
-  EXPECT_LT(small.epochs.for_mode("easy"), full.epochs.for_mode("easy"));
-  full.drop_repeats = true;
-  full.episodes_per_round = small.episodes_per_round;
-  full.epochs = small.epochs;
-  EXPECT_EQ(full.to_json(), small.to_json());
+  EXPECT_FALSE(full.drop_repeats.for_mode("medium"));
+  EXPECT_FALSE(full.drop_repeats.for_mode("hard"));
 
   EXPECT_THROW(ExperimentConfig::from_json({{"rounds", 0}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"modes", {"easy", "extreme"}}}), std::invalid_argument);
