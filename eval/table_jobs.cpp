@@ -70,10 +70,14 @@ pid_t launch(const std::string& executable, const std::vector<std::string>& args
   return pid;
 }
 
-// The log lines of a cell worth showing here: its table and round lines (the cell's own
-// label or run is in each), not the per-epoch and per-batch ones.
+// The log lines of a cell worth showing here: its own table lines, its round lines (the
+// cell's label or run is in each) and errors; not the per-epoch and per-batch ones, nor what
+// the cell's process says of the other cells (left out, or finished earlier).
 bool worth_forwarding(const std::string& line) {
-  return line.rfind("table: cell ", 0) == 0 || line.rfind("dagger: ", 0) == 0 || line.rfind("raygate: ", 0) == 0;
+  const bool other_cell = line.find(": not finished, left out") != std::string::npos ||
+                          line.find(": finished earlier") != std::string::npos;
+  return (line.rfind("table: cell ", 0) == 0 && !other_cell) || line.rfind("dagger: ", 0) == 0 ||
+         line.rfind("raygate: ", 0) == 0;
 }
 
 void forward_new_lines(CellProcess& p, bool progress) {

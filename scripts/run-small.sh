@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job on the built-in small preset: installs what is missing, builds, then generates
 # oracle/DAgger data, trains the Concat and GA networks, evaluates MT and ZSL and prints the
-# accuracy table (results/small/accuracy.md). Rerunning resumes: finished cells are kept.
+# accuracy table (also in results/small/accuracy.md). Rerunning resumes: finished cells are kept.
 # Usage: bash scripts/run-small.sh [PRESET]   (PRESET: small (default) or full)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,4 +14,3 @@ cores=$(nproc)
 jobs=$(( cores >= 2 ? 2 : 1 ))
 "$build/raygate" table --config "data/experiments/$preset.json" --out "results/$preset" --jobs "$jobs" \
   --threads "$(( cores / jobs ))"
-cat "results/$preset/accuracy.md"

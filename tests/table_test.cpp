@@ -538,6 +538,8 @@ TEST(TableRunTest, JobsTrainTheSameCellsSideBySide) {
   EXPECT_EQ(count_of(err, "dagger: round 2/2 (dagger ga easy"), count_of(serial_err, "dagger: round 2/2 (dagger ga easy"))
       << "the cells' round lines are shown here\n" << err;
   EXPECT_EQ(err.find("epoch 1/1"), std::string::npos) << "the per-epoch lines stay in the logs\n" << err;
+  EXPECT_EQ(err.find("left out"), std::string::npos) << "nor what a cell's process says of the others\n" << err;
+  EXPECT_EQ(count_of(err, "table: cell 4/4 DAgger GA easy: MT "), 1u) << err;
   for (const char* cell : {"bc-concat-easy", "bc-ga-easy", "dagger-concat-easy", "dagger-ga-easy"}) {
     const std::string log = slurp(dir / "jobs" / "cells" / cell / "log.txt");
     EXPECT_NE(log.find("epoch 1/1"), std::string::npos) << cell << "\n" << log;
