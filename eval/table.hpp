@@ -4,6 +4,7 @@
 // instructions, MT-eval maps) and ZSL (test instructions, ZSL-eval maps), plus the oracle's
 // accuracy per mode as an upper bound. Writers give Markdown (our numbers with 95% Wilson
 // intervals, the paper's beside them), CSV, JSON and the learning-curve PNG.
+#include <algorithm>
 #include <functional>
 #include <map>
 #include <optional>
@@ -140,9 +141,18 @@ struct TableRunOptions {
   // out unless finished earlier, as with finished_only. Empty: every cell. A name that is not
   // a cell of the preset is an error.
   std::vector<std::string> only_cells;
+
+  // Whether this run may train `cell` (a name as in cells/): not with finished_only, and
+  // only a listed cell when only_cells is given.
+  bool may_train(const std::string& cell) const {
+    return !finished_only && (only_cells.empty() || std::count(only_cells.begin(), only_cells.end(), cell) > 0);
+  }
 };
 
 TableResult run_table(const TableRunOptions& options);
+
+// A cell's name, as its folder in cells/: "dagger-ga-hard".
+std::string cell_name(const std::string& algo, const std::string& model, const std::string& mode);
 
 // The preset's cells in the table's order (mode by mode, BC before DAgger, Concat before GA),
 // named as their folders in cells/: "bc-concat-easy", ...

@@ -116,11 +116,10 @@ TableResult run_table_jobs(const TableJobsOptions& options) {
   listing.progress = false;
   const TableResult before = run_table(listing);
   std::set<std::string> finished;
-  for (const CellResult& c : before.cells) finished.insert(c.algo + "-" + c.model + "-" + c.mode);
-  const std::vector<std::string>& only = options.run.only_cells;
+  for (const CellResult& c : before.cells) finished.insert(cell_name(c.algo, c.model, c.mode));
   std::vector<std::string> pending;
   for (const std::string& name : cell_names(options.run.config))
-    if ((only.empty() || std::count(only.begin(), only.end(), name)) && !finished.count(name)) pending.push_back(name);
+    if (options.run.may_train(name) && !finished.count(name)) pending.push_back(name);
   for (const OracleRow& row : before.oracle)
     say(progress, "oracle (" + row.variant + ") " + row.mode + ": MT " + std::to_string(row.mt.accuracy).substr(0, 5) +
                       ", ZSL " + std::to_string(row.zsl.accuracy).substr(0, 5));

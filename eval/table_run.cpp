@@ -87,9 +87,13 @@ std::vector<std::tuple<std::string, std::string, std::string>> cell_grid(const E
 
 }  // namespace
 
+std::string cell_name(const std::string& algo, const std::string& model, const std::string& mode) {
+  return algo + "-" + model + "-" + mode;
+}
+
 std::vector<std::string> cell_names(const ExperimentConfig& c) {
   std::vector<std::string> names;
-  for (const auto& [algo, model, mode] : cell_grid(c)) names.push_back(algo + "-" + model + "-" + mode);
+  for (const auto& [algo, model, mode] : cell_grid(c)) names.push_back(cell_name(algo, model, mode));
   return names;
 }
 
@@ -182,7 +186,7 @@ TableResult run_table(const TableRunOptions& options) {
   for (size_t k = 0; k < grid.size(); ++k) {
     // Plain copies: lambdas below capture them (structured bindings cannot be captured in C++17).
     const std::string algo = std::get<0>(grid[k]), model = std::get<1>(grid[k]), mode = std::get<2>(grid[k]);
-    const std::string name = algo + "-" + model + "-" + mode;
+    const std::string name = cell_name(algo, model, mode);
     const fs::path run_dir = fs::path(options.out_dir) / "cells" / name;
     const fs::path result_file = run_dir / "result.json";
     const std::string label = "cell " + std::to_string(k + 1) + "/" + std::to_string(grid.size()) + " " +
@@ -192,7 +196,7 @@ TableResult run_table(const TableRunOptions& options) {
         cell_options(c, algo, model, mode, run_dir.string(), options.threads, options.progress);
     // The BC cell of the same model and mode ran first (grid order); its round 1 is this one's.
     if (algo == "dagger" && std::count(c.algos.begin(), c.algos.end(), "bc"))
-      dagger.first_round_from = (fs::path(options.out_dir) / "cells" / ("bc-" + model + "-" + mode)).string();
+      dagger.first_round_from = (fs::path(options.out_dir) / "cells" / cell_name("bc", model, mode)).string();
     if (cached && cached->value("key", json()) == eval_key(c) && cached->value("options", json()) == dagger.to_json()) {
       CellResult cell = cell_from_json(cached->at("cell"));
       say(options.progress, label + ": finished earlier (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +
@@ -204,7 +208,7 @@ TableResult run_table(const TableRunOptions& options) {
       say(options.progress, label + ": not finished, left out (--finished-only)");
       continue;
     }
-    if (!options.only_cells.empty() && !std::count(options.only_cells.begin(), options.only_cells.end(), name)) {
+    if (!options.may_train(name)) {
       say(options.progress, label + ": not finished, left out (not a --cell)");
       continue;
     }

@@ -18,6 +18,7 @@
 
 #include "eval/plot.hpp"
 #include "eval/table.hpp"
+#include "tests/reliability_process.hpp"
 #include "train/nn/gemm.hpp"
 
 namespace raygate::eval {
@@ -374,10 +375,7 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
 namespace raygate::eval {
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
+std::string slurp(const fs::path& p) { return reliability::read_text(p.string()); }
 
 // Runs a shell command, its output kept in dir/TAG.out and dir/TAG.err: (exit status, stdout, stderr).
 std::tuple<int, std::string, std::string> run_command(const fs::path& dir, const std::string& tag,
@@ -601,20 +599,16 @@ std::vector<int> processes_mentioning(const std::string& part) {
 TEST(TableRunTest, KillingJobsStopsItsCellsAndARerunFinishes) {
   const fs::path dir = tiny_folder("table_jobs_kill");
   const fs::path out = dir / "results";
-  const std::string cmd = table_command(dir, out, "--threads 1 --jobs 2");
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", ("exec " + cmd + " >/dev/null 2>&1").c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
+  reliability::Child table({"table", "--config", (dir / "tiny.json").string(), "--out", out.string(), "--threads", "1",
+                            "--jobs", "2"},
+                           (dir / "killed").string());
   const fs::path first_log = out / "cells" / "bc-concat-easy" / "log.txt";
   for (int i = 0; i < 6000 && !(fs::exists(first_log) && fs::file_size(first_log) > 0); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   ASSERT_TRUE(fs::exists(first_log)) << "no cell started";
-  ASSERT_EQ(kill(pid, SIGKILL), 0);
-  int status = 0;
-  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  table.kill9();
+  EXPECT_EQ(table.wait().signal, SIGKILL);
+  const std::string cmd = table_command(dir, out, "--threads 1 --jobs 2");
   std::vector<int> left = processes_mentioning(out.string());
   for (int i = 0; i < 25 && !left.empty(); ++i) {  // half a second: an orphaned cell would train on for longer
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
