@@ -221,10 +221,11 @@ std::string to_markdown(const TableResult& t) {
       const CellResult* ga = find_cell(t, algo, "ga", mode);
       const CellResult* concat = find_cell(t, algo, "concat", mode);
       if (!ga || !concat) continue;
-      md << "- " << row_name(algo, "") << "GA vs Concat, " << mode << ": MT " << fixed(ga->mt.accuracy)
-         << (ga->mt.accuracy > concat->mt.accuracy ? " > " : " <= ") << fixed(concat->mt.accuracy) << ", ZSL "
-         << fixed(ga->zsl.accuracy) << (ga->zsl.accuracy > concat->zsl.accuracy ? " > " : " <= ")
-         << fixed(concat->zsl.accuracy) << "\n";
+      // Three places: 500 episodes tell 0.930 from 0.928, which two places would print as "0.93 > 0.93".
+      md << "- " << row_name(algo, "") << "GA vs Concat, " << mode << ": MT " << fixed(ga->mt.accuracy, 3)
+         << (ga->mt.accuracy > concat->mt.accuracy ? " > " : " <= ") << fixed(concat->mt.accuracy, 3) << ", ZSL "
+         << fixed(ga->zsl.accuracy, 3) << (ga->zsl.accuracy > concat->zsl.accuracy ? " > " : " <= ")
+         << fixed(concat->zsl.accuracy, 3) << "\n";
     }
   // A table's cells can come from several runs and machines (it takes finished cells as they are).
   std::map<std::string, int> ran;

@@ -91,7 +91,12 @@ TEST(TableTest, MarkdownCoversSeveralModes) {
             std::string::npos);
   EXPECT_NE(md.find("| DAgger Concat | - | - | 0.92 / 0.73 | 0.20 [0.10, 0.30] | 0.10 [0.05, 0.20] | 0.19 / 0.13 |"),
             std::string::npos);
-  EXPECT_NE(md.find("DAgger GA vs Concat, hard: MT 0.30 > 0.20, ZSL 0.25 > 0.10"), std::string::npos);
+  EXPECT_NE(md.find("DAgger GA vs Concat, hard: MT 0.300 > 0.200, ZSL 0.250 > 0.100"), std::string::npos);
+  // A near tie shows the digit that decides it.
+  t.cells.push_back({"bc", "ga", "hard", score(465, 500, 0.9, 0.95), score(464, 500, 0.9, 0.95), {}, 0, "", {}, {}, "", 0, ""});
+  t.cells.push_back({"bc", "concat", "hard", score(464, 500, 0.9, 0.95), score(465, 500, 0.9, 0.95), {}, 0, "", {}, {}, "", 0, ""});
+  EXPECT_NE(to_markdown(t).find("BC GA vs Concat, hard: MT 0.930 > 0.928, ZSL 0.928 <= 0.930"), std::string::npos)
+      << to_markdown(t);
   // An oracle row of one variant per mode names each, in column order.
   t.oracle.push_back({"hard", "scan", score(100, 100, 0.9630, 1.0), score(99, 100, 0.9455, 0.9982)});
   EXPECT_NE(to_markdown(t).find("| Oracle (direct / scan, upper bound) | 1.00 [0.96, 1.00] | 1.00 [0.96, 1.00] | - | "
