@@ -1,5 +1,5 @@
 // Line plots with OpenCV drawing: a frame, nice ticks with labels and a light grid, one
-// polyline with markers per series, and a legend box in the lower right.
+// polyline with markers per series, and a legend box right of the plot.
 #include "eval/plot.hpp"
 
 #include <algorithm>
@@ -45,6 +45,12 @@ void draw_marker(cv::Mat& img, cv::Point p, int shape, const cv::Scalar& colour)
     }
   }
 }
+
+const cv::Scalar& colour_of(const Series& s, size_t k) {
+  return kPalette[(s.colour >= 0 ? static_cast<size_t>(s.colour) : k) % 10];
+}
+
+int marker_of(const Series& s, size_t k) { return s.marker >= 0 ? s.marker : static_cast<int>(k / 10 + k); }
 
 }  // namespace
 
@@ -152,12 +158,12 @@ cv::Mat plot_lines(const std::vector<Series>& series, const PlotOptions& o) {
   cv::Mat plot = img(area);
   for (size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
-    const cv::Scalar& colour = kPalette[k % 10];
+    const cv::Scalar& colour = colour_of(s, k);
     std::vector<cv::Point> pts;
     for (size_t i = 0; i < s.x.size(); ++i)
       pts.push_back({px(s.x[i]) - area.x, py(s.y[i]) - area.y});
     if (pts.size() > 1) cv::polylines(plot, pts, false, colour, 2, cv::LINE_AA);
-    for (const cv::Point& p : pts) draw_marker(plot, p, static_cast<int>(k / 10 + k), colour);
+    for (const cv::Point& p : pts) draw_marker(plot, p, marker_of(s, k), colour);
   }
 
   // Legend, right of the plot area, top aligned.
@@ -168,9 +174,9 @@ cv::Mat plot_lines(const std::vector<Series>& series, const PlotOptions& o) {
     cv::rectangle(img, box, kInk, 1);
     for (size_t k = 0; k < series.size(); ++k) {
       int y = box.y + 5 + row * static_cast<int>(k) + row / 2;
-      const cv::Scalar& colour = kPalette[k % 10];
+      const cv::Scalar& colour = colour_of(series[k], k);
       cv::line(img, {box.x + 8, y}, {box.x + 36, y}, colour, 2, cv::LINE_AA);
-      draw_marker(img, {box.x + 22, y}, static_cast<int>(k / 10 + k), colour);
+      draw_marker(img, {box.x + 22, y}, marker_of(series[k], k), colour);
       cv::putText(img, series[k].label, {box.x + 44, y + 5}, kFont, 0.5, kInk, 1, cv::LINE_AA);
     }
   }

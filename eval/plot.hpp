@@ -12,6 +12,10 @@ struct Series {
   std::string label;      // legend entry, e.g. "DAgger GA easy"
   std::vector<double> x;  // same length as y
   std::vector<double> y;
+  // Palette colour and marker shape (circle, square, triangle); -1: the series' position.
+  // Lets a grid of curves say one thing by colour and another by shape.
+  int colour = -1;
+  int marker = -1;
 };
 
 struct PlotOptions {

@@ -293,18 +293,24 @@ void write_table(const std::string& dir, const TableResult& t) {
   dataset::write_file_atomically(fs::path(dir) / "accuracy.csv", to_csv(t));
   dataset::write_file_atomically(fs::path(dir) / "accuracy.json", to_json(t).dump(2) + "\n");
 
+  // Colour by row (algorithm and model), marker by mode: twelve curves stay readable.
   std::vector<Series> series;
-  for (auto& [algo, model] : rows_of(t))
-    for (const std::string& mode : t.modes)
-      if (const CellResult* c = find_cell(t, algo, model, mode); c && !c->curve.empty()) {
+  int row = 0;
+  for (auto& [algo, model] : rows_of(t)) {
+    for (size_t m = 0; m < t.modes.size(); ++m)
+      if (const CellResult* c = find_cell(t, algo, model, t.modes[m]); c && !c->curve.empty()) {
         Series s;
-        s.label = row_name(algo, model) + (t.modes.size() > 1 ? " " + mode : "");
+        s.label = row_name(algo, model) + (t.modes.size() > 1 ? " " + t.modes[m] : "");
+        s.colour = row;
+        s.marker = static_cast<int>(m);
         for (size_t r = 0; r < c->curve.size(); ++r) {
           s.x.push_back(static_cast<double>(r + 1));
           s.y.push_back(c->curve[r]);
         }
         series.push_back(std::move(s));
       }
+    ++row;
+  }
   PlotOptions o;
   o.title = "MT accuracy after each round: " + t.name;
   fs::path png = fs::path(dir) / "learning_curve.png";

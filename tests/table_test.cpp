@@ -207,6 +207,11 @@ TEST(PlotTest, DrawsSeriesInTheirColours) {
   };
   EXPECT_GT(count({180, 119, 31}), 200);  // series a: the palette's first colour
   EXPECT_GT(count({14, 127, 255}), 200);  // series b: the second
+  // A chosen colour overrides the position's: b drawn in a's colour leaves none of the second.
+  b.colour = 0;
+  img = plot_lines({a, b}, o);
+  EXPECT_GT(count({180, 119, 31}), 400);
+  EXPECT_EQ(count({14, 127, 255}), 0);
   EXPECT_THROW(plot_lines({Series{"bad", {1, 2}, {1}}}, o), std::invalid_argument);
   std::vector<double> ticks = nice_ticks(0, 1, 5);
   EXPECT_EQ(ticks.size(), 6u);
