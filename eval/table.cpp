@@ -49,6 +49,11 @@ std::string row_name(const std::string& algo, const std::string& model) {
   return a + " " + m;
 }
 
+std::string oracle_line(const OracleRow& row) {
+  return "oracle (" + row.variant + ") " + row.mode + ": MT " + std::to_string(row.mt.accuracy).substr(0, 5) +
+         ", ZSL " + std::to_string(row.zsl.accuracy).substr(0, 5);
+}
+
 // ---------------------------------------------------------------------------------------
 // Records.
 

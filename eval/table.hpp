@@ -77,6 +77,9 @@ struct TableResult {
 // "BC Concat", "DAgger GA": the paper's row names.
 std::string row_name(const std::string& algo, const std::string& model);
 
+// The progress line of an oracle row: "oracle (direct) easy: MT 1.000, ZSL 1.000".
+std::string oracle_line(const OracleRow& row);
+
 std::string to_markdown(const TableResult& t);
 std::string to_csv(const TableResult& t);
 nlohmann::json to_json(const TableResult& t);

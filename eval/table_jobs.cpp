@@ -120,9 +120,7 @@ TableResult run_table_jobs(const TableJobsOptions& options) {
   std::vector<std::string> pending;
   for (const std::string& name : cell_names(options.run.config))
     if (options.run.may_train(name) && !finished.count(name)) pending.push_back(name);
-  for (const OracleRow& row : before.oracle)
-    say(progress, "oracle (" + row.variant + ") " + row.mode + ": MT " + std::to_string(row.mt.accuracy).substr(0, 5) +
-                      ", ZSL " + std::to_string(row.zsl.accuracy).substr(0, 5));
+  for (const OracleRow& row : before.oracle) say(progress, oracle_line(row));
   say(progress, std::to_string(finished.size()) + " cells finished earlier, " + std::to_string(pending.size()) +
                     " to run, " + std::to_string(options.jobs) + " at a time at " + std::to_string(options.run.threads) +
                     (options.run.threads == 1 ? " thread" : " threads") + " each");

@@ -175,8 +175,7 @@ TableResult run_table(const TableRunOptions& options) {
       write_json(file, {{"key", eval_key(c)}, {"mode", mode}, {"variant", variant}, {"mt", to_json(row.mt)},
                         {"zsl", to_json(row.zsl)}});
     }
-    say(options.progress, "oracle (" + variant + ") " + mode + ": MT " + std::to_string(row.mt.accuracy).substr(0, 5) +
-                              ", ZSL " + std::to_string(row.zsl.accuracy).substr(0, 5));
+    say(options.progress, oracle_line(row));
     t.oracle.push_back(row);
   }
 
