@@ -226,18 +226,21 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
     EXPECT_EQ(c.algos.size(), 2u);
     EXPECT_EQ(c.models.size(), 2u);
   }
-  // The small preset's cells are the full preset's easy cells, option for option, so a
-  // small run is the full table's easy column (docs/tables/full).
+  // The small preset's cells are the full preset's easy cells with half the epochs (the
+  // full table's easy column trains twice as long), option for option otherwise.
   const std::string dir = std::string(RAYGATE_SOURCE_DIR) + "/data/experiments/";
   const ExperimentConfig small = ExperimentConfig::load(dir + "small.json");
   const ExperimentConfig full = ExperimentConfig::load(dir + "full.json");
   EXPECT_EQ(small.modes, std::vector<std::string>{"easy"});
   EXPECT_EQ(full.modes, (std::vector<std::string>{"easy", "medium", "hard"}));
   for (const char* algo : {"bc", "dagger"})
-    for (const char* model : {"concat", "ga"})
-      EXPECT_EQ(cell_options(small, algo, model, "easy", "run", 1, false).to_json(),
-                cell_options(full, algo, model, "easy", "run", 1, false).to_json())
-          << algo << " " << model;
+    for (const char* model : {"concat", "ga"}) {
+      const train::DaggerOptions small_cell = cell_options(small, algo, model, "easy", "run", 1, false);
+      train::DaggerOptions full_cell = cell_options(full, algo, model, "easy", "run", 1, false);
+      EXPECT_EQ(full_cell.epochs, 2 * small_cell.epochs) << algo << " " << model;
+      full_cell.epochs = small_cell.epochs;
+      EXPECT_EQ(small_cell.to_json(), full_cell.to_json()) << algo << " " << model;
+    }
   EXPECT_EQ(small.eval_episodes, full.eval_episodes);
   EXPECT_EQ(small.seed, full.seed);
   EXPECT_EQ(small.curve_eval_episodes, full.curve_eval_episodes);
