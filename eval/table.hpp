@@ -144,6 +144,9 @@ struct TableRunOptions {
   // out unless finished earlier, as with finished_only. Empty: every cell. A name that is not
   // a cell of the preset is an error.
   std::vector<std::string> only_cells;
+  // Write accuracy.md|csv|json and the learning curve (after every cell and at the end).
+  // run_table_jobs turns it off for its listing and final passes and writes once itself.
+  bool write_files = true;
 
   // Whether this run may train `cell` (a name as in cells/): not with finished_only, and
   // only a listed cell when only_cells is given.
@@ -153,6 +156,11 @@ struct TableRunOptions {
 };
 
 TableResult run_table(const TableRunOptions& options);
+
+// What run_table says of a cell it does not train, after the cell's label; run_table_jobs
+// leaves these lines of a cell's process out, since they are about the other cells.
+inline constexpr char kFinishedEarlier[] = ": finished earlier";
+inline constexpr char kLeftOut[] = ": not finished, left out";
 
 // A cell's name, as its folder in cells/: "dagger-ga-hard".
 std::string cell_name(const std::string& algo, const std::string& model, const std::string& mode);

@@ -74,8 +74,7 @@ pid_t launch(const std::string& executable, const std::vector<std::string>& args
 // cell's label or run is in each) and errors; not the per-epoch and per-batch ones, nor what
 // the cell's process says of the other cells (left out, or finished earlier).
 bool worth_forwarding(const std::string& line) {
-  const bool other_cell = line.find(": not finished, left out") != std::string::npos ||
-                          line.find(": finished earlier") != std::string::npos;
+  const bool other_cell = line.find(kLeftOut) != std::string::npos || line.find(kFinishedEarlier) != std::string::npos;
   return (line.rfind("table: cell ", 0) == 0 && !other_cell) || line.rfind("dagger: ", 0) == 0 ||
          line.rfind("raygate: ", 0) == 0;
 }
@@ -114,6 +113,7 @@ TableResult run_table_jobs(const TableJobsOptions& options) {
   TableRunOptions listing = options.run;
   listing.finished_only = true;
   listing.progress = false;
+  listing.write_files = false;
   const TableResult before = run_table(listing);
   std::set<std::string> finished;
   for (const CellResult& c : before.cells) finished.insert(cell_name(c.algo, c.model, c.mode));
@@ -166,6 +166,7 @@ TableResult run_table_jobs(const TableJobsOptions& options) {
   TableRunOptions table = options.run;
   table.finished_only = true;
   table.progress = false;
+  table.write_files = false;
   TableResult t = run_table(table);
   t.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   write_table(options.run.out_dir, t);  // with this run's wall time, not the listing's

@@ -198,17 +198,17 @@ TableResult run_table(const TableRunOptions& options) {
       dagger.first_round_from = (fs::path(options.out_dir) / "cells" / cell_name("bc", model, mode)).string();
     if (cached && cached->value("key", json()) == eval_key(c) && cached->value("options", json()) == dagger.to_json()) {
       CellResult cell = cell_from_json(cached->at("cell"));
-      say(options.progress, label + ": finished earlier (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +
+      say(options.progress, label + kFinishedEarlier + " (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +
                                 ", ZSL " + std::to_string(cell.zsl.accuracy).substr(0, 5) + ")");
       t.cells.push_back(cell);
       continue;
     }
     if (options.finished_only) {
-      say(options.progress, label + ": not finished, left out (--finished-only)");
+      say(options.progress, label + kLeftOut + " (--finished-only)");
       continue;
     }
     if (!options.may_train(name)) {
-      say(options.progress, label + ": not finished, left out (not a --cell)");
+      say(options.progress, label + kLeftOut + " (not a --cell)");
       continue;
     }
     say(options.progress, label + ": " + std::to_string(c.rounds) + " rounds of " +
@@ -268,10 +268,10 @@ TableResult run_table(const TableRunOptions& options) {
                               std::to_string(static_cast<int>(cell.wall_seconds)) + " s)");
     t.cells.push_back(cell);
     t.wall_seconds = since(start);
-    write_table(options.out_dir, t);  // a partial table is already useful
+    if (options.write_files) write_table(options.out_dir, t);  // a partial table is already useful
   }
   t.wall_seconds = since(start);
-  write_table(options.out_dir, t);
+  if (options.write_files) write_table(options.out_dir, t);
   return t;
 }
 
