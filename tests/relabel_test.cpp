@@ -139,6 +139,33 @@ TEST_F(RelabelTest, LaterStatesAgreeWithTheOracleOnTheReplayedPose) {
   EXPECT_GT(checked, 100);
 }
 
+// Rows keep positions as float32; the replay starts from the generator's doubles for the
+// row's seed, and from the row itself when the seed does not regenerate it.
+TEST_F(RelabelTest, ReplayStartsFromTheGeneratedEpisodeNotTheRoundedRow) {
+  EnvConfig config;
+  config.width = 80;
+  config.height = 45;
+  const train::TrainingData data({shard(Mode::Medium, 5)});
+  int exact = 0;
+  for (const auto& rec : data.shards()[0].episodes()) {
+    const Episode generated = make_episode(config, parse_mode(rec.mode), parse_split(rec.split), rec.seed);
+    const Episode replayed = train::replay_episode(config, rec);
+    for (int i = 0; i < kObjectsPerEpisode; ++i) {
+      EXPECT_EQ(replayed.objects[i].x, generated.objects[i].x);  // bit for bit, not to float precision
+      EXPECT_EQ(replayed.objects[i].y, generated.objects[i].y);
+      exact += generated.objects[i].x != static_cast<double>(static_cast<float>(generated.objects[i].x));
+    }
+    EXPECT_EQ(replayed.target_slot, rec.target_slot);
+
+    dataset::EpisodeRecord foreign = rec;  // a scene the seed does not make
+    foreign.objects[0].x += 7;
+    const Episode as_recorded = train::replay_episode(config, foreign);
+    EXPECT_EQ(as_recorded.objects[0].x, static_cast<double>(foreign.objects[0].x));
+    EXPECT_EQ(as_recorded.objects[1].x, static_cast<double>(rec.objects[1].x));
+  }
+  EXPECT_GT(exact, 0) << "medium's positions are not floats, so the test tells the two apart";
+}
+
 TEST_F(RelabelTest, BatchesShowThePlannedChoice) {
   const Catalog& catalog = Catalog::standard();
   const train::TrainingData data({shard(Mode::Easy, 8)});

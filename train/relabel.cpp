@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -43,7 +44,7 @@ ShardWorld shard_world(const dataset::ShardReader& shard) {
   return w;
 }
 
-// The episode as the generator made it, from its row of the episode table.
+// The episode as its row of the episode table keeps it (positions as float32).
 Episode episode_of(const dataset::EpisodeRecord& r) {
   Episode e;
   e.seed = r.seed;
@@ -55,6 +56,33 @@ Episode episode_of(const dataset::EpisodeRecord& r) {
   e.start = {r.agent_x, r.agent_y, r.agent_heading};
   return e;
 }
+
+bool same_scene(const Episode& a, const Episode& b) {
+  constexpr double kFloatSlack = 1e-3;  // float32 rounding of coordinates below 2^10
+  auto near = [](double x, double y) { return std::fabs(x - y) <= kFloatSlack; };
+  if (a.mode != b.mode || a.split != b.split || a.instruction_id != b.instruction_id || a.target_slot != b.target_slot)
+    return false;
+  for (int i = 0; i < kObjectsPerEpisode; ++i)
+    if (a.objects[i].object_id != b.objects[i].object_id || !near(a.objects[i].x, b.objects[i].x) ||
+        !near(a.objects[i].y, b.objects[i].y))
+      return false;
+  return near(a.start.x, b.start.x) && near(a.start.y, b.start.y) && near(a.start.heading, b.start.heading);
+}
+
+}  // namespace
+
+Episode replay_episode(const EnvConfig& config, const dataset::EpisodeRecord& record) {
+  const Episode recorded = episode_of(record);
+  try {
+    const Episode generated = make_episode(config, recorded.mode, recorded.split, record.seed);
+    if (same_scene(generated, recorded)) return generated;
+  } catch (const std::exception&) {
+    // A seed the generator does not take (a foreign recording): replay what the row says.
+  }
+  return recorded;
+}
+
+namespace {
 
 struct Target {
   int instruction_id;
@@ -99,7 +127,7 @@ Relabels::Relabels(const TrainingData& data, int threads) {
     for (size_t ei = 0; ei < episodes.size(); ++ei) {
       try {
         const dataset::EpisodeRecord& rec = episodes[ei];
-        const Episode recorded = episode_of(rec);
+        const Episode recorded = replay_episode(world.config, rec);
         const std::vector<Target> targets = targets_of(recorded, catalog);
         AgentState state = initial_state(recorded);
         for (int k = 0; k < rec.length; ++k) {

@@ -12,7 +12,9 @@
 #include <string>
 #include <vector>
 
+#include "dataset/records.hpp"
 #include "generator/config.hpp"
+#include "generator/episode.hpp"
 #include "train/batches.hpp"
 
 namespace raygate::train {
@@ -32,6 +34,13 @@ struct RelabelChoice {
 enum class RelabelDraw { instruction, object };
 RelabelDraw parse_relabel_draw(const std::string& s);  // throws std::invalid_argument
 const char* relabel_draw_name(RelabelDraw d);
+
+// The episode of a shard's row to replay: the generator's own episode for the row's seed
+// when it is the recorded scene, else the row as recorded. Rows keep positions as float32,
+// and near one of its thresholds the oracle's choice can flip on that rounding (an oracle
+// keeping 24 units from wrong objects, in a throwaway build, flipped at the first step of one
+// medium episode in 400), so a replay of the rounded scene need not reproduce the labels.
+Episode replay_episode(const EnvConfig& config, const dataset::EpisodeRecord& record);
 
 class Relabels {
  public:
