@@ -232,6 +232,22 @@ std::string to_markdown(const TableResult& t) {
          << fixed(ga->zsl.accuracy, 3) << (ga->zsl.accuracy > concat->zsl.accuracy ? " > " : " <= ")
          << fixed(concat->zsl.accuracy, 3) << "\n";
     }
+  // The "GA above Concat in each mode": the mean over the mode's splits where both ran.
+  for (const std::string& mode : t.modes) {
+    double ga_sum = 0, concat_sum = 0;
+    int splits = 0;
+    for (const char* algo : {"bc", "dagger"}) {
+      const CellResult* ga = find_cell(t, algo, "ga", mode);
+      const CellResult* concat = find_cell(t, algo, "concat", mode);
+      if (!ga || !concat) continue;
+      ga_sum += ga->mt.accuracy + ga->zsl.accuracy;
+      concat_sum += concat->mt.accuracy + concat->zsl.accuracy;
+      splits += 2;
+    }
+    if (splits < 4) continue;  // one algorithm: the line above says it
+    md << "- GA vs Concat, " << mode << ", mean of its " << splits << " splits: " << fixed(ga_sum / splits, 3)
+       << (ga_sum > concat_sum ? " > " : " <= ") << fixed(concat_sum / splits, 3) << "\n";
+  }
   // A table's cells can come from several runs and machines (it takes finished cells as they are).
   std::map<std::string, int> ran;
   for (const CellResult& c : t.cells)

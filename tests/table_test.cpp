@@ -97,6 +97,11 @@ TEST(TableTest, MarkdownCoversSeveralModes) {
   t.cells.push_back({"bc", "concat", "hard", score(464, 500, 0.9, 0.95), score(465, 500, 0.9, 0.95), {}, 0, "", {}, {}, "", 0, ""});
   EXPECT_NE(to_markdown(t).find("BC GA vs Concat, hard: MT 0.930 > 0.928, ZSL 0.928 <= 0.930"), std::string::npos)
       << to_markdown(t);
+  // With both algorithms in a mode, the mode's mean over its four splits as well (not for easy,
+  // which has no pair here).
+  EXPECT_NE(to_markdown(t).find("- GA vs Concat, hard, mean of its 4 splits: 0.602 > 0.5"), std::string::npos)
+      << to_markdown(t);
+  EXPECT_EQ(to_markdown(t).find("GA vs Concat, easy"), std::string::npos) << to_markdown(t);
   // An oracle row of one variant per mode names each, in column order.
   t.oracle.push_back({"hard", "scan", score(100, 100, 0.9630, 1.0), score(99, 100, 0.9455, 0.9982)});
   EXPECT_NE(to_markdown(t).find("| Oracle (direct / scan, upper bound) | 1.00 [0.96, 1.00] | 1.00 [0.96, 1.00] | - | "
