@@ -221,7 +221,9 @@ std::string to_markdown(const TableResult& t) {
       at_least += (c.mt.accuracy >= p->mt) + (c.zsl.accuracy >= p->zsl);
     }
   md << "- at least the paper's number: " << at_least << " of " << compared << " cell splits\n";
-  for (const std::string& mode : t.modes)
+  for (const std::string& mode : t.modes) {
+    double ga_sum = 0, concat_sum = 0;  // the "GA above Concat in each mode": the mode's mean
+    int splits = 0;
     for (const char* algo : {"bc", "dagger"}) {
       const CellResult* ga = find_cell(t, algo, "ga", mode);
       const CellResult* concat = find_cell(t, algo, "concat", mode);
@@ -231,20 +233,11 @@ std::string to_markdown(const TableResult& t) {
          << (ga->mt.accuracy > concat->mt.accuracy ? " > " : " <= ") << fixed(concat->mt.accuracy, 3) << ", ZSL "
          << fixed(ga->zsl.accuracy, 3) << (ga->zsl.accuracy > concat->zsl.accuracy ? " > " : " <= ")
          << fixed(concat->zsl.accuracy, 3) << "\n";
-    }
-  // The "GA above Concat in each mode": the mean over the mode's splits where both ran.
-  for (const std::string& mode : t.modes) {
-    double ga_sum = 0, concat_sum = 0;
-    int splits = 0;
-    for (const char* algo : {"bc", "dagger"}) {
-      const CellResult* ga = find_cell(t, algo, "ga", mode);
-      const CellResult* concat = find_cell(t, algo, "concat", mode);
-      if (!ga || !concat) continue;
       ga_sum += ga->mt.accuracy + ga->zsl.accuracy;
       concat_sum += concat->mt.accuracy + concat->zsl.accuracy;
       splits += 2;
     }
-    if (splits < 4) continue;  // one algorithm: the line above says it
+    if (splits < 4) continue;  // one algorithm: its line says it
     md << "- GA vs Concat, " << mode << ", mean of its " << splits << " splits: " << fixed(ga_sum / splits, 3)
        << (ga_sum > concat_sum ? " > " : " <= ") << fixed(concat_sum / splits, 3) << "\n";
   }

@@ -57,11 +57,11 @@ Episode episode_of(const dataset::EpisodeRecord& r) {
   return e;
 }
 
+// Mode and split are not compared: the generated episode is made with the row's.
 bool same_scene(const Episode& a, const Episode& b) {
   constexpr double kFloatSlack = 1e-3;  // float32 rounding of coordinates below 2^10
   auto near = [](double x, double y) { return std::fabs(x - y) <= kFloatSlack; };
-  if (a.mode != b.mode || a.split != b.split || a.instruction_id != b.instruction_id || a.target_slot != b.target_slot)
-    return false;
+  if (a.instruction_id != b.instruction_id || a.target_slot != b.target_slot) return false;
   for (int i = 0; i < kObjectsPerEpisode; ++i)
     if (a.objects[i].object_id != b.objects[i].object_id || !near(a.objects[i].x, b.objects[i].x) ||
         !near(a.objects[i].y, b.objects[i].y))
