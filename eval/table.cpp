@@ -353,8 +353,9 @@ void ExperimentConfig::validate() const {
   check_members("algos", algos, {"bc", "dagger"});
   check_members("models", models, {"concat", "ga"});
   check_members("modes", modes, {"easy", "medium", "hard"});
-  if (rounds < 1) fail("rounds must be at least 1");
   for (const std::string& mode : modes) {  // each mode's own values of the per-mode keys
+    const int mode_rounds = rounds.for_mode(mode);
+    if (mode_rounds < 1) fail("rounds must be at least 1, not " + std::to_string(mode_rounds) + " (" + mode + ")");
     const int episodes = episodes_per_round.for_mode(mode), mode_epochs = epochs.for_mode(mode);
     if (episodes < 1) fail("episodes_per_round must be at least 1, not " + std::to_string(episodes) + " (" + mode + ")");
     if (mode_epochs < 0) fail("epochs must not be negative, not " + std::to_string(mode_epochs) + " (" + mode + ")");
@@ -395,12 +396,13 @@ json per_mode_json(const std::vector<std::string>& modes, const PerMode<T>& key)
 }  // namespace
 
 json ExperimentConfig::to_json() const {
+  const json rounds_json = per_mode_json(modes, rounds);
   const json episodes_json = per_mode_json(modes, episodes_per_round);
   const json epochs_json = per_mode_json(modes, epochs);
   const json oracle_json = per_mode_json(modes, oracle);
   const json mirror_json = per_mode_json(modes, mirror);
   const json repeats_json = per_mode_json(modes, drop_repeats);
-  return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds},
+  return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds_json},
           {"episodes_per_round", episodes_json}, {"epochs", epochs_json}, {"eval_episodes", eval_episodes},
           {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json},
           {"actions", actions}, {"learner_actions", learner_actions}, {"batch", batch}, {"lr", lr},
@@ -482,7 +484,8 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.algos = j.value("algos", c.algos);
     c.models = j.value("models", c.models);
     c.modes = j.value("modes", c.modes);
-    c.rounds = integer_key(j, "rounds", c.rounds);
+    read_per_mode<int>(j, "rounds", c.modes, c.rounds,
+                       [](const json& v) { return integer_value<int>(v, "rounds"); });
     read_per_mode<int>(j, "episodes_per_round", c.modes, c.episodes_per_round,
                        [](const json& v) { return integer_value<int>(v, "episodes_per_round"); });
     read_per_mode<int>(j, "epochs", c.modes, c.epochs,

@@ -94,8 +94,8 @@ struct ExperimentConfig {
   std::vector<std::string> algos{"bc", "dagger"};
   std::vector<std::string> models{"concat", "ga"};
   std::vector<std::string> modes{"easy"};
-  int rounds = 4;
   // The PerMode keys take one value or one per mode (eval/per_mode.hpp).
+  PerMode<int> rounds{4};
   PerMode<int> episodes_per_round{100};
   PerMode<int> epochs{10};        // per round
   int eval_episodes = 100;        // per cell and split, at the end

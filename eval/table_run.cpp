@@ -103,7 +103,7 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   o.algo = train::parse_imitation_algo(algo);
   o.model = train::parse_model_kind(model);
   o.mode = parse_mode(mode);
-  o.rounds = c.rounds;
+  o.rounds = c.rounds.for_mode(mode);
   o.episodes_per_round = c.episodes_per_round.for_mode(mode);
   o.epochs = c.epochs.for_mode(mode);
   o.seed = c.seed;
@@ -211,7 +211,7 @@ TableResult run_table(const TableRunOptions& options) {
       say(options.progress, label + kLeftOut + " (not a --cell)");
       continue;
     }
-    say(options.progress, label + ": " + std::to_string(c.rounds) + " rounds of " +
+    say(options.progress, label + ": " + std::to_string(c.rounds.for_mode(mode)) + " rounds of " +
                               std::to_string(c.episodes_per_round.for_mode(mode)) + " episodes, " +
                               std::to_string(c.epochs.for_mode(mode)) + " epochs each");
     train::RoundEvaluator curve;

@@ -366,6 +366,21 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   episodes["epochs"] = {{"easy", 15}};
   EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument);
   episodes.erase("epochs");
+  // rounds too: a mode whose curves still rise gets more rounds, the others keep their cells.
+  episodes["rounds"] = {{"easy", 4}, {"hard", 6}};
+  const ExperimentConfig rd = ExperimentConfig::from_json(episodes);
+  EXPECT_EQ(rd.to_json()["rounds"], episodes["rounds"]);
+  EXPECT_EQ(cell_options(rd, "dagger", "ga", "hard", "run", 1, false).rounds, 6);
+  EXPECT_EQ(cell_options(rd, "bc", "ga", "easy", "run", 1, false).rounds, 4);
+  EXPECT_EQ(ExperimentConfig::from_json({{"rounds", 3}}).to_json()["rounds"], 3);  // one value stays one value
+  episodes["rounds"] = {{"easy", 4}, {"hard", 0}};
+  try {
+    ExperimentConfig::from_json(episodes);
+    ADD_FAILURE() << "rounds 0 for hard was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("rounds must be at least 1, not 0 (hard)"), std::string::npos) << e.what();
+  }
+  episodes.erase("rounds");
   for (const nlohmann::json& bad_value : {nlohmann::json(0), nlohmann::json(2.5), nlohmann::json("400")}) {
     episodes["episodes_per_round"] = {{"easy", 100}, {"hard", bad_value}};
     EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument) << bad_value;
@@ -383,7 +398,7 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_EQ(hard.algo, train::ImitationAlgo::dagger);
   ExperimentConfig c = ExperimentConfig::from_json({{"env", {{"width", 75}, {"height", 42}}}, {"rounds", 2}});
   EXPECT_EQ(c.env.width, 75);
-  EXPECT_EQ(c.rounds, 2);
+  EXPECT_EQ(c.rounds.for_mode("easy"), 2);
   EXPECT_EQ(ExperimentConfig::from_json(c.to_json()).to_json(), c.to_json());
 }
 
