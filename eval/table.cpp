@@ -336,6 +336,12 @@ void write_table(const std::string& dir, const TableResult& t) {
 // ---------------------------------------------------------------------------------------
 // Presets.
 
+EnvConfig ExperimentConfig::env_for(const std::string& mode) const {
+  EnvConfig e = env;
+  e.oracle_margin = oracle_margin.for_mode(mode);
+  return e;
+}
+
 void ExperimentConfig::validate() const {
   auto fail = [&](const std::string& what) { throw std::invalid_argument("experiment " + quoted(name) + ": " + what); };
   auto check_members = [&](const char* key, const std::vector<std::string>& v, std::set<std::string> allowed) {
@@ -361,6 +367,11 @@ void ExperimentConfig::validate() const {
     if (mode_epochs < 0) fail("epochs must not be negative, not " + std::to_string(mode_epochs) + " (" + mode + ")");
     const std::string variant = oracle.for_mode(mode);
     check_either("oracle", variant, "direct", "scan");
+    try {
+      env_for(mode).validate();
+    } catch (const std::invalid_argument& e) {
+      fail(std::string(e.what()) + " (" + mode + ")");
+    }
     if (mirror.for_mode(mode) && variant != "direct")
       fail("mirror needs the direct oracle (the scan oracle's search turns are one-sided), " + mode + " has " +
            quoted(variant));
@@ -400,11 +411,12 @@ json ExperimentConfig::to_json() const {
   const json episodes_json = per_mode_json(modes, episodes_per_round);
   const json epochs_json = per_mode_json(modes, epochs);
   const json oracle_json = per_mode_json(modes, oracle);
+  const json margin_json = per_mode_json(modes, oracle_margin);
   const json mirror_json = per_mode_json(modes, mirror);
   const json repeats_json = per_mode_json(modes, drop_repeats);
   return {{"name", name}, {"algos", algos}, {"models", models}, {"modes", modes}, {"rounds", rounds_json},
           {"episodes_per_round", episodes_json}, {"epochs", epochs_json}, {"eval_episodes", eval_episodes},
-          {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json},
+          {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed}, {"oracle", oracle_json}, {"oracle_margin", margin_json},
           {"actions", actions}, {"learner_actions", learner_actions}, {"batch", batch}, {"lr", lr},
           {"lr_end", lr_end}, {"loss", loss},
           {"mirror", mirror_json}, {"relabel", relabel},
@@ -475,7 +487,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   static const std::set<std::string> keys = {
       "name", "description", "algos", "models", "modes", "rounds", "episodes_per_round", "epochs",
       "eval_episodes", "curve_eval_episodes", "seed", "oracle", "actions", "learner_actions", "batch", "lr",
-      "lr_end", "loss", "mirror", "relabel", "frame_instructions", "relabel_draw", "previous_action", "drop_repeats", "val_fraction", "env",
+      "lr_end", "loss", "mirror", "oracle_margin", "relabel", "frame_instructions", "relabel_draw", "previous_action", "drop_repeats", "val_fraction", "env",
       "expected_minutes"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) throw std::invalid_argument("experiment config has unknown key " + quoted(it.key()));
@@ -495,6 +507,10 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.seed = integer_key(j, "seed", c.seed);
     read_per_mode<std::string>(j, "oracle", c.modes, c.oracle,
                                [](const json& v) { return v.get<std::string>(); });
+    read_per_mode<double>(j, "oracle_margin", c.modes, c.oracle_margin, [](const json& v) {
+      if (!v.is_number()) throw std::invalid_argument("experiment config: oracle_margin must be a number");
+      return v.get<double>();
+    });
     c.actions = j.value("actions", c.actions);
     c.learner_actions = j.value("learner_actions", c.learner_actions);
     c.batch = integer_key(j, "batch", c.batch);

@@ -102,6 +102,7 @@ struct ExperimentConfig {
   int curve_eval_episodes = 100;  // MT episodes after each round (0: no curve)
   uint64_t seed = 1;              // run seed (train maps) and evaluation seed
   PerMode<std::string> oracle{"direct"};  // labels and the upper-bound row: direct | scan
+  PerMode<double> oracle_margin{8};       // the oracle's clearance beyond reach (EnvConfig::oracle_margin)
   std::string actions = "greedy"; // how the evaluated networks act: greedy | sample (and greedy too)
   std::string learner_actions = "greedy";  // how DAgger's learner acts while collecting
   int batch = 32;
@@ -117,6 +118,8 @@ struct ExperimentConfig {
   double val_fraction = 0.05;     // episodes held out of each round's training (validation line)
   EnvConfig env;                  // image size etc.; default: the paper's 300x168
 
+  // env with the mode's oracle_margin: what the mode's oracle and its cells' runs are built from.
+  EnvConfig env_for(const std::string& mode) const;
   void validate() const;  // throws std::invalid_argument naming the bad key
   nlohmann::json to_json() const;
   static ExperimentConfig from_json(const nlohmann::json& j);

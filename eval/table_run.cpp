@@ -108,7 +108,7 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   o.epochs = c.epochs.for_mode(mode);
   o.seed = c.seed;
   o.oracle = c.oracle.for_mode(mode);
-  o.env = c.env;
+  o.env = c.env_for(mode);
   o.batch = c.batch;
   o.lr = c.lr;
   o.lr_end = c.lr_end;
@@ -153,16 +153,18 @@ TableResult run_table(const TableRunOptions& options) {
     const fs::path file = fs::path(options.out_dir) / ("oracle-" + mode + ".json");
     auto cached = read_json_if(file);
     const std::string variant = c.oracle.for_mode(mode);
+    json key = eval_key(c);
+    key["env"] = c.env_for(mode).to_json();  // its margin too (the same as eval_key's at 8)
     OracleRow row;
-    if (cached && cached->value("key", json()) == eval_key(c) && cached->value("variant", "") == variant) {
+    if (cached && cached->value("key", json()) == key && cached->value("variant", "") == variant) {
       row.mode = mode;
       row.variant = variant;
       row.mt = score_from_json(cached->at("mt"));
       row.zsl = score_from_json(cached->at("zsl"));
     } else {
-      Oracle oracle(c.env, parse_oracle_variant(variant));
+      Oracle oracle(c.env_for(mode), parse_oracle_variant(variant));
       EvalOptions e;
-      e.config = c.env;
+      e.config = c.env_for(mode);
       e.mode = parse_mode(mode);
       e.episodes = static_cast<uint64_t>(c.eval_episodes);
       e.seed = c.seed;
@@ -172,7 +174,7 @@ TableResult run_table(const TableRunOptions& options) {
       e.split = Split::Test;
       const AccuracyReport zsl = evaluate_accuracy(e, oracle);
       row = {mode, variant, score_of(mt), score_of(zsl)};
-      write_json(file, {{"key", eval_key(c)}, {"mode", mode}, {"variant", variant}, {"mt", to_json(row.mt)},
+      write_json(file, {{"key", key}, {"mode", mode}, {"variant", variant}, {"mt", to_json(row.mt)},
                         {"zsl", to_json(row.zsl)}});
     }
     say(options.progress, oracle_line(row));

@@ -24,6 +24,8 @@ void EnvConfig::validate() const {
   require(finite_positive(room_size), "room_size must be positive");
   require(finite_positive(agent_radius) && agent_radius < room_size / 4, "agent_radius must be in (0, room_size/4)");
   require(finite_positive(reach_radius), "reach_radius must be positive");
+  require(std::isfinite(oracle_margin) && oracle_margin >= 0 && oracle_margin < room_size / 4,
+          "oracle_margin must be in [0, room_size/4)");
   require(max_steps > 0 && max_steps <= 100000, "max_steps must be in [1, 100000]");
   require(finite_positive(turn_degrees) && turn_degrees <= 180, "turn_degrees must be in (0, 180]");
   require(finite_positive(step_length) && step_length < room_size, "step_length must be in (0, room_size)");
@@ -35,10 +37,12 @@ void EnvConfig::validate() const {
 }
 
 nlohmann::json EnvConfig::to_json() const {
-  return {{"room_size", room_size},       {"agent_radius", agent_radius}, {"reach_radius", reach_radius},
+  nlohmann::json j = {{"room_size", room_size},       {"agent_radius", agent_radius}, {"reach_radius", reach_radius},
           {"max_steps", max_steps},       {"turn_degrees", turn_degrees}, {"step_length", step_length},
           {"fov_degrees", fov_degrees},   {"width", width},               {"height", height},
           {"eye_height", eye_height},     {"wall_height", wall_height}};
+  if (oracle_margin != EnvConfig{}.oracle_margin) j["oracle_margin"] = oracle_margin;
+  return j;
 }
 
 EnvConfig EnvConfig::from_json(const nlohmann::json& j) {
@@ -65,6 +69,7 @@ EnvConfig EnvConfig::from_json(const nlohmann::json& j) {
     if (key == "room_size") number(c.room_size);
     else if (key == "agent_radius") number(c.agent_radius);
     else if (key == "reach_radius") number(c.reach_radius);
+    else if (key == "oracle_margin") number(c.oracle_margin);
     else if (key == "max_steps") integer(c.max_steps);
     else if (key == "turn_degrees") number(c.turn_degrees);
     else if (key == "step_length") number(c.step_length);

@@ -12,6 +12,11 @@ struct EnvConfig {
   double room_size = 384;     // square room, world units
   double agent_radius = 16;   // walls stop the agent this far from them
   double reach_radius = 40;   // an object is reached within this distance
+  // The labeller's, not the world's: how far beyond reach_radius the oracle's aim keeps from
+  // wrong objects (oracle/oracle.cpp). At 8 a step taken with the heading up to half a turn
+  // off the aim still ends outside their reach; wider leaves a learner room (docs/world.md).
+  // Written to JSON only when not 8, so files made before it existed still compare equal.
+  double oracle_margin = 8;
   int max_steps = 30;         // T: the episode times out after this many actions
   // Actions: chosen so the oracle finishes >= 99% of hard episodes within T (docs/world.md).
   double turn_degrees = 25;   // turn left / turn right

@@ -12,9 +12,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kNever = std::numeric_limits<int>::max();
-// Extra distance beyond reach_radius the aim keeps from wrong objects: a step taken with
-// the heading up to half a turn off the aim then still ends outside their reach.
-constexpr double kClearanceMargin = 8;
 // Inside a clearance disc the aim points this far outward of the disc's tangent.
 constexpr double kOutward = kPi / 12;
 // The lookahead overrides the rule only when that saves more than this many actions.
@@ -54,7 +51,7 @@ Oracle::Oracle(const EnvConfig& config, OracleVariant variant, const Catalog& ca
       variant_(variant),
       catalog_(&catalog),
       turn_(config.turn_degrees * kPi / 180),
-      clearance_(config.reach_radius + kClearanceMargin) {
+      clearance_(config.reach_radius + config.oracle_margin) {
   config_.validate();
 }
 

@@ -162,6 +162,13 @@ TEST(Config, ValidatesAndRoundTrips) {
   EXPECT_THROW(EnvConfig::from_json({{"widht", 10}}), std::invalid_argument);
   EXPECT_THROW(EnvConfig::from_json({{"width", -3}}), std::invalid_argument);
   EXPECT_THROW(EnvConfig::from_json({{"step_length", "x"}}), std::invalid_argument);
+  // The oracle's margin is written only when it is not the default, so the files made
+  // before the key existed (shards, checkpoints, cached cells) still compare equal.
+  EXPECT_FALSE(EnvConfig{}.to_json().contains("oracle_margin"));
+  c.oracle_margin = 24;
+  EXPECT_EQ(c.to_json()["oracle_margin"], 24);
+  EXPECT_EQ(EnvConfig::from_json(c.to_json()).oracle_margin, 24);
+  EXPECT_THROW(EnvConfig::from_json({{"oracle_margin", -1}}), std::invalid_argument);
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <map>
 
 #include "eval/accuracy.hpp"
 #include "generator/seeds.hpp"
@@ -94,6 +96,32 @@ TEST(Oracle, NeverStepsIntoAWrongObjectInItsWay) {
     while (!s.done()) step(config, e, s, oracle.action(e, s));
     EXPECT_EQ(s.outcome, Outcome::Success) << to_string(v);
   }
+}
+
+TEST(Oracle, AWiderMarginPassesWrongObjectsWider) {
+  // Medium maps, where neighbouring objects are 64 apart: at oracle_margin 24 the oracle
+  // still always succeeds, and comes within reach + 16 of a wrong object far less often.
+  std::map<double, int> near_passes;
+  for (double margin : {8.0, 24.0}) {
+    EnvConfig config;
+    config.oracle_margin = margin;
+    const Oracle oracle(config);
+    for (int i = 0; i < 200; ++i) {
+      const Episode e = make_episode(config, Mode::Medium, Split::Train, episode_seed(SeedStream::Train, 3, i));
+      AgentState s = initial_state(e);
+      double nearest = std::numeric_limits<double>::infinity();
+      while (!s.done()) {
+        step(config, e, s, oracle.action(e, s));
+        for (int j = 0; j < kObjectsPerEpisode; ++j)
+          if (j != e.target_slot)
+            nearest = std::min(nearest, std::hypot(e.objects[j].x - s.pose.x, e.objects[j].y - s.pose.y));
+      }
+      ASSERT_EQ(s.outcome, Outcome::Success) << "margin " << margin << ", episode " << i;
+      near_passes[margin] += nearest < config.reach_radius + 16;
+    }
+  }
+  EXPECT_GT(near_passes[8], 0) << "the maps test nothing";
+  EXPECT_LT(near_passes[24], near_passes[8] / 2);
 }
 
 TEST(Oracle, ReachesACornerTargetPastWrongObjectsAndWalls) {

@@ -26,10 +26,11 @@ class RelabelTest : public ScratchTest {
  protected:
   RelabelTest() : ScratchTest("relabel") {}
 
-  std::string shard(Mode mode, int episodes, const std::string& name = "data") {
+  std::string shard(Mode mode, int episodes, const std::string& name = "data", double oracle_margin = 8) {
     GenerateOptions o;
     o.config.width = 80;
     o.config.height = 45;
+    o.config.oracle_margin = oracle_margin;
     o.mode = mode;
     o.episodes = episodes;
     o.seed = 21;
@@ -137,6 +138,38 @@ TEST_F(RelabelTest, LaterStatesAgreeWithTheOracleOnTheReplayedPose) {
     }
   }
   EXPECT_GT(checked, 100);
+}
+
+// A shard labelled by an oracle with a wider margin is relabelled by that oracle, not the
+// default one: the margin travels in the shard's EnvConfig.
+TEST_F(RelabelTest, LabelsUseTheShardsOracleMargin) {
+  EnvConfig wide_config, narrow_config;
+  wide_config.width = narrow_config.width = 80;
+  wide_config.height = narrow_config.height = 45;
+  wide_config.oracle_margin = 24;
+  const Oracle wide(wide_config), narrow(narrow_config);
+  const train::TrainingData data({shard(Mode::Medium, 30, "wide", 24)});
+  const train::Relabels relabels(data, 2);
+  const auto& reader = data.shards()[0];
+  const Catalog& catalog = Catalog::standard();
+  int checked = 0, narrow_differs = 0;
+  for (const auto& rec : reader.episodes()) {
+    const Episode e = train::replay_episode(wide_config, rec);
+    AgentState s = initial_state(e);
+    for (int k = 0; k < rec.length; ++k) {
+      const train::StateRef ref{0, static_cast<uint32_t>(rec.first_step + k)};
+      for (const auto& c : relabels.choices(ref)) {
+        Episode other = e;
+        other.target_slot = fitting_slot(catalog.instruction(c.instruction_id), rec, catalog);
+        EXPECT_EQ(static_cast<int>(c.label), static_cast<int>(wide.action(other, s)));
+        narrow_differs += static_cast<int>(c.label) != static_cast<int>(narrow.action(other, s));
+        ++checked;
+      }
+      step(wide_config, e, s, static_cast<Action>(reader.steps()[ref.row].action));
+    }
+  }
+  EXPECT_GT(checked, 300);
+  EXPECT_GT(narrow_differs, 0) << "the margins agree everywhere here, so the test tells nothing";
 }
 
 // Rows keep positions as float32; the replay starts from the generator's doubles for the

@@ -381,6 +381,24 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
     EXPECT_NE(std::string(e.what()).find("rounds must be at least 1, not 0 (hard)"), std::string::npos) << e.what();
   }
   episodes.erase("rounds");
+  // oracle_margin per mode reaches the mode's runs (and only theirs) through their EnvConfig.
+  const nlohmann::json no_margin = episodes;
+  episodes["oracle_margin"] = {{"easy", 8}, {"hard", 24}};
+  const ExperimentConfig om = ExperimentConfig::from_json(episodes);
+  EXPECT_EQ(om.to_json()["oracle_margin"], episodes["oracle_margin"]);
+  EXPECT_EQ(cell_options(om, "dagger", "ga", "hard", "run", 1, false).env.oracle_margin, 24);
+  EXPECT_EQ(cell_options(om, "dagger", "ga", "easy", "run", 1, false).to_json(),
+            cell_options(ExperimentConfig::from_json(no_margin), "dagger", "ga", "easy", "run", 1, false).to_json())
+      << "a mode at the default margin keeps its cells";
+  episodes["oracle_margin"] = {{"easy", 8}, {"hard", -2}};
+  try {
+    ExperimentConfig::from_json(episodes);
+    ADD_FAILURE() << "oracle_margin -2 for hard was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("oracle_margin must be in [0, room_size/4) (hard)"), std::string::npos)
+        << e.what();
+  }
+  episodes.erase("oracle_margin");
   for (const nlohmann::json& bad_value : {nlohmann::json(0), nlohmann::json(2.5), nlohmann::json("400")}) {
     episodes["episodes_per_round"] = {{"easy", 100}, {"hard", bad_value}};
     EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument) << bad_value;
