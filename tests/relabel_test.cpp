@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <map>
 #include <set>
 
@@ -105,6 +106,27 @@ TEST_F(RelabelTest, LabelsPointAtTheRelabelledObject) {
   EXPECT_GT(checked, 30 * 3);
 }
 
+// Walks every recorded state of the shard's episodes, replayed under `config`, and calls
+// visit(scene with the choice's object as target, state, the choice's label) for each choice.
+void for_each_choice(const train::TrainingData& data, const train::Relabels& relabels, const EnvConfig& config,
+                     const std::function<void(const Episode&, const AgentState&, Action)>& visit) {
+  const auto& reader = data.shards()[0];
+  const Catalog& catalog = Catalog::standard();
+  for (const auto& rec : reader.episodes()) {
+    const Episode e = train::replay_episode(config, rec);
+    AgentState s = initial_state(e);
+    for (int k = 0; k < rec.length; ++k) {
+      const train::StateRef ref{0, static_cast<uint32_t>(rec.first_step + k)};
+      for (const auto& c : relabels.choices(ref)) {
+        Episode other = e;
+        other.target_slot = fitting_slot(catalog.instruction(c.instruction_id), rec, catalog);
+        visit(other, s, static_cast<Action>(c.label));
+      }
+      step(config, e, s, static_cast<Action>(reader.steps()[ref.row].action));
+    }
+  }
+}
+
 TEST_F(RelabelTest, LaterStatesAgreeWithTheOracleOnTheReplayedPose) {
   const EnvConfig config = [] {
     EnvConfig c;
@@ -115,28 +137,19 @@ TEST_F(RelabelTest, LaterStatesAgreeWithTheOracleOnTheReplayedPose) {
   const Oracle oracle(config);
   const train::TrainingData data({shard(Mode::Hard, 10)});
   const train::Relabels relabels(data, 2);
-  const auto& reader = data.shards()[0];
-  const Catalog& catalog = Catalog::standard();
-  int checked = 0;
-  for (const auto& rec : reader.episodes()) {
-    Episode e = make_episode(config, parse_mode(rec.mode), parse_split(rec.split), rec.seed);
+  for (const auto& rec : data.shards()[0].episodes()) {  // the generator remakes each scene
+    const Episode e = make_episode(config, parse_mode(rec.mode), parse_split(rec.split), rec.seed);
     for (int i = 0; i < kObjectsPerEpisode; ++i) {
       ASSERT_EQ(e.objects[i].object_id, rec.objects[i].object_id);
       ASSERT_NEAR(e.objects[i].x, rec.objects[i].x, 1e-3);
     }
     ASSERT_EQ(e.target_slot, rec.target_slot);
-    AgentState s = initial_state(e);
-    for (int k = 0; k < rec.length; ++k) {
-      const train::StateRef ref{0, static_cast<uint32_t>(rec.first_step + k)};
-      for (const auto& c : relabels.choices(ref)) {
-        Episode other = e;
-        other.target_slot = fitting_slot(catalog.instruction(c.instruction_id), rec, catalog);
-        EXPECT_EQ(static_cast<int>(c.label), static_cast<int>(oracle.action(other, s)));
-        ++checked;
-      }
-      step(config, e, s, static_cast<Action>(reader.steps()[ref.row].action));
-    }
   }
+  int checked = 0;
+  for_each_choice(data, relabels, config, [&](const Episode& other, const AgentState& s, Action label) {
+    EXPECT_EQ(static_cast<int>(label), static_cast<int>(oracle.action(other, s)));
+    ++checked;
+  });
   EXPECT_GT(checked, 100);
 }
 
@@ -150,24 +163,12 @@ TEST_F(RelabelTest, LabelsUseTheShardsOracleMargin) {
   const Oracle wide(wide_config), narrow(narrow_config);
   const train::TrainingData data({shard(Mode::Medium, 30, "wide", 24)});
   const train::Relabels relabels(data, 2);
-  const auto& reader = data.shards()[0];
-  const Catalog& catalog = Catalog::standard();
   int checked = 0, narrow_differs = 0;
-  for (const auto& rec : reader.episodes()) {
-    const Episode e = train::replay_episode(wide_config, rec);
-    AgentState s = initial_state(e);
-    for (int k = 0; k < rec.length; ++k) {
-      const train::StateRef ref{0, static_cast<uint32_t>(rec.first_step + k)};
-      for (const auto& c : relabels.choices(ref)) {
-        Episode other = e;
-        other.target_slot = fitting_slot(catalog.instruction(c.instruction_id), rec, catalog);
-        EXPECT_EQ(static_cast<int>(c.label), static_cast<int>(wide.action(other, s)));
-        narrow_differs += static_cast<int>(c.label) != static_cast<int>(narrow.action(other, s));
-        ++checked;
-      }
-      step(wide_config, e, s, static_cast<Action>(reader.steps()[ref.row].action));
-    }
-  }
+  for_each_choice(data, relabels, wide_config, [&](const Episode& other, const AgentState& s, Action label) {
+    EXPECT_EQ(static_cast<int>(label), static_cast<int>(wide.action(other, s)));
+    narrow_differs += label != narrow.action(other, s);
+    ++checked;
+  });
   EXPECT_GT(checked, 300);
   EXPECT_GT(narrow_differs, 0) << "the margins agree everywhere here, so the test tells nothing";
 }
