@@ -37,10 +37,10 @@ void EnvConfig::validate() const {
 }
 
 nlohmann::json EnvConfig::to_json() const {
-  nlohmann::json j = {{"room_size", room_size},       {"agent_radius", agent_radius}, {"reach_radius", reach_radius},
-          {"max_steps", max_steps},       {"turn_degrees", turn_degrees}, {"step_length", step_length},
-          {"fov_degrees", fov_degrees},   {"width", width},               {"height", height},
-          {"eye_height", eye_height},     {"wall_height", wall_height}};
+  nlohmann::json j = {{"room_size", room_size},     {"agent_radius", agent_radius}, {"reach_radius", reach_radius},
+                      {"max_steps", max_steps},     {"turn_degrees", turn_degrees}, {"step_length", step_length},
+                      {"fov_degrees", fov_degrees}, {"width", width},               {"height", height},
+                      {"eye_height", eye_height},   {"wall_height", wall_height}};
   if (oracle_margin != EnvConfig{}.oracle_margin) j["oracle_margin"] = oracle_margin;
   return j;
 }
