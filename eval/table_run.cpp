@@ -153,8 +153,9 @@ TableResult run_table(const TableRunOptions& options) {
     const fs::path file = fs::path(options.out_dir) / ("oracle-" + mode + ".json");
     auto cached = read_json_if(file);
     const std::string variant = c.oracle.for_mode(mode);
+    const EnvConfig mode_env = c.env_for(mode);
     json key = eval_key(c);
-    key["env"] = c.env_for(mode).to_json();  // its margin too (the same as eval_key's at 8)
+    key["env"] = mode_env.to_json();  // its margin too (the same as eval_key's at 8)
     OracleRow row;
     if (cached && cached->value("key", json()) == key && cached->value("variant", "") == variant) {
       row.mode = mode;
@@ -162,9 +163,9 @@ TableResult run_table(const TableRunOptions& options) {
       row.mt = score_from_json(cached->at("mt"));
       row.zsl = score_from_json(cached->at("zsl"));
     } else {
-      Oracle oracle(c.env_for(mode), parse_oracle_variant(variant));
+      Oracle oracle(mode_env, parse_oracle_variant(variant));
       EvalOptions e;
-      e.config = c.env_for(mode);
+      e.config = mode_env;
       e.mode = parse_mode(mode);
       e.episodes = static_cast<uint64_t>(c.eval_episodes);
       e.seed = c.seed;
