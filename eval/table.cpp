@@ -527,7 +527,12 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("experiment config: ") + e.what());
   }
-  if (j.contains("env")) c.env = EnvConfig::from_json(j.at("env"));
+  if (j.contains("env")) {
+    // The per-mode key is the one a preset's oracles use (env_for): one inside env would be overridden.
+    if (j.at("env").is_object() && j.at("env").contains("oracle_margin"))
+      throw std::invalid_argument("experiment config: oracle_margin goes at the preset's top level (per mode), not in env");
+    c.env = EnvConfig::from_json(j.at("env"));
+  }
   c.validate();
   return c;
 }

@@ -399,6 +399,8 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
         << e.what();
   }
   episodes.erase("oracle_margin");
+  EXPECT_THROW(ExperimentConfig::from_json({{"env", {{"oracle_margin", 24}}}}), std::invalid_argument)
+      << "a margin in env would be overridden by the per-mode key's 8";
   for (const nlohmann::json& bad_value : {nlohmann::json(0), nlohmann::json(2.5), nlohmann::json("400")}) {
     episodes["episodes_per_round"] = {{"easy", 100}, {"hard", bad_value}};
     EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument) << bad_value;
