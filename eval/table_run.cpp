@@ -214,9 +214,9 @@ TableResult run_table(const TableRunOptions& options) {
       say(options.progress, label + kLeftOut + " (not a --cell)");
       continue;
     }
-    say(options.progress, label + ": " + std::to_string(c.rounds.for_mode(mode)) + " rounds of " +
-                              std::to_string(c.episodes_per_round.for_mode(mode)) + " episodes, " +
-                              std::to_string(c.epochs.for_mode(mode)) + " epochs each");
+    say(options.progress, label + ": " + std::to_string(dagger.rounds) + " rounds of " +
+                              std::to_string(dagger.episodes_per_round) + " episodes, " +
+                              std::to_string(dagger.epochs) + " epochs each");
     train::RoundEvaluator curve;
     if (c.curve_eval_episodes > 0)
       curve = [&](const std::string& checkpoint, int) {
