@@ -66,10 +66,12 @@ std::optional<json> read_json_if(const fs::path& path) {
   return j;
 }
 
-// What the final scores of a cell depend on beyond its run dir. `actions` only when it is
-// not greedy, so cells scored before the key existed stay valid.
-json eval_key(const ExperimentConfig& c) {
-  json key = {{"eval_episodes", c.eval_episodes}, {"seed", c.seed}, {"env", c.env.to_json()}};
+// What the final scores of a cell or an oracle row depend on beyond its run dir. `actions`
+// only when it is not greedy, so cells scored before the key existed stay valid. env: an
+// oracle row's mode env (its margin); a cell's is the preset's, its options carrying the
+// mode's margin, so cells cached before oracle_margin existed stay valid too.
+json eval_key(const ExperimentConfig& c, const EnvConfig& env) {
+  json key = {{"eval_episodes", c.eval_episodes}, {"seed", c.seed}, {"env", env.to_json()}};
   if (c.actions != "greedy") key["actions"] = c.actions;
   return key;
 }
@@ -154,8 +156,7 @@ TableResult run_table(const TableRunOptions& options) {
     auto cached = read_json_if(file);
     const std::string variant = c.oracle.for_mode(mode);
     const EnvConfig mode_env = c.env_for(mode);
-    json key = eval_key(c);
-    key["env"] = mode_env.to_json();  // its margin too (the same as eval_key's at 8)
+    const json key = eval_key(c, mode_env);
     OracleRow row;
     if (cached && cached->value("key", json()) == key && cached->value("variant", "") == variant) {
       row.mode = mode;
@@ -199,7 +200,7 @@ TableResult run_table(const TableRunOptions& options) {
     // The BC cell of the same model and mode ran first (grid order); its round 1 is this one's.
     if (algo == "dagger" && std::count(c.algos.begin(), c.algos.end(), "bc"))
       dagger.first_round_from = (fs::path(options.out_dir) / "cells" / cell_name("bc", model, mode)).string();
-    if (cached && cached->value("key", json()) == eval_key(c) && cached->value("options", json()) == dagger.to_json()) {
+    if (cached && cached->value("key", json()) == eval_key(c, c.env) && cached->value("options", json()) == dagger.to_json()) {
       CellResult cell = cell_from_json(cached->at("cell"));
       say(options.progress, label + kFinishedEarlier + " (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +
                                 ", ZSL " + std::to_string(cell.zsl.accuracy).substr(0, 5) + ")");
@@ -265,7 +266,7 @@ TableResult run_table(const TableRunOptions& options) {
     cell.gemm = train::nn::gemm_backend_name(train::nn::gemm_backend());
     cell.threads = train::nn::threads_for(options.threads);
     cell.finished = utc_minute();
-    write_json(result_file, {{"key", eval_key(c)}, {"options", dagger.to_json()}, {"cell", to_json(cell)}});
+    write_json(result_file, {{"key", eval_key(c, c.env)}, {"options", dagger.to_json()}, {"cell", to_json(cell)}});
     say(options.progress, label + ": MT " + std::to_string(cell.mt.accuracy).substr(0, 5) + ", ZSL " +
                               std::to_string(cell.zsl.accuracy).substr(0, 5) + " (" +
                               std::to_string(static_cast<int>(cell.wall_seconds)) + " s)");
