@@ -16,8 +16,7 @@ namespace {
 
 struct DaggerFlags {
   train::DaggerOptions options;
-  std::string algo = "dagger", model = "ga", mode = "easy", loss = "huber", learner_actions = "greedy";
-  std::string relabel_draw = "instruction";
+  std::string algo = "dagger", model = "ga", mode = "easy";
   long long seed = 1;
   int eval_episodes = 100;
   bool quiet = false, json = false;
@@ -33,6 +32,7 @@ void add_dagger(CLI::App& root) {
       "oracle acts; DAgger: the oracle acts with probability beta, falling linearly from 1 in round 1 to 0 in the "
       "last, the previous round's network otherwise; the oracle labels every state), trains --epochs epochs over "
       "all shards so far (warm-started), writes RUN_DIR/round-<r>.h5 and evaluates MT accuracy (RUN_DIR/curve.json). "
+      "The defaults are the small preset's easy cell (best measured settings); --recipe paper for the paper's. "
       "A killed run resumes from its last finished round when rerun with the same flags");
   cmd->add_option("--algo", f->algo, "bc | dagger")->capture_default_str()->check(CLI::IsMember({"bc", "dagger"}));
   cmd->add_option("--model", f->model, "ga (Gated-Attention) | concat")
@@ -42,44 +42,17 @@ void add_dagger(CLI::App& root) {
   cmd->add_option("--rounds", o.rounds, "Outer iterations R")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--episodes-per-round", o.episodes_per_round, "Episodes K recorded per round")
       ->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--epochs", o.epochs, "Epochs E per round over all shards so far")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  const auto settings = add_training_flags(*cmd, "Epochs E per round over all shards so far");
   cmd->add_option("--seed", f->seed, "Run seed in [0, 2^32): maps (a distinct run seed per round), weights, shuffles, "
                                      "evaluation maps")
       ->capture_default_str();
   cmd->add_option("--threads", o.threads, "Threads (0 = all cores); results are identical for a fixed count")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd->add_option("--oracle", o.oracle, "Oracle variant that labels (and acts with probability beta): direct | scan")
+  cmd->add_option("--oracle", o.oracle,
+                  "Oracle variant that labels (and acts with probability beta): direct | scan (scan needs --no-mirror)")
       ->capture_default_str()->check(CLI::IsMember({"direct", "scan"}));
   cmd->add_option("--eval-episodes", f->eval_episodes, "MT evaluation episodes after each round (0: none)")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd->add_option("--batch", o.batch, "Minibatch size")->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--lr", o.lr, "RMSProp learning rate")->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--lr-end", o.lr_end,
-                  "Learning rate in each round's last epoch: it falls linearly from --lr (0: constant)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd->add_option("--loss", f->loss, "huber (the paper's) | ce (cross-entropy)")
-      ->capture_default_str()->check(CLI::IsMember({"huber", "ce", "cross-entropy"}));
-  cmd->add_flag("--mirror", o.mirror,
-                "Train on states mirrored left-right (turn labels swapped) half of the time; direct oracle only");
-  cmd->add_option("--frame-instructions", o.frame_instructions, kFrameInstructionsHelp)
-      ->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--relabel", o.relabel, kRelabelHelp)
-      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
-  cmd->add_option("--relabel-draw", f->relabel_draw, kRelabelDrawHelp)
-      ->capture_default_str()->check(CLI::IsMember({"instruction", "object"}));
-  cmd->add_flag("--drop-repeats", o.drop_repeats,
-                "Train each round on each distinct state of an episode once: a looping learner records the "
-                "same states until T");
-  cmd->add_flag("--previous-action", o.previous_action,
-                "Also feed the network the action that led to each state (not the paper's network; "
-                "docs/model.md)");
-  cmd->add_option("--learner-actions", f->learner_actions,
-                  "How the learner acts in its share of the steps: greedy (argmax) | sample (drawn from its "
-                  "probabilities, as `raygate eval --actions sample` evaluates it)")
-      ->capture_default_str()->check(CLI::IsMember({"greedy", "sample"}));
-  cmd->add_option("--val-fraction", o.val_fraction, "Share of episodes held out for the validation line")
-      ->capture_default_str()->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--out", o.out_dir, "Run folder RUN_DIR")->required();
   cmd->add_option("--first-round-from", o.first_round_from,
                   "A BC run folder with the same flags but --algo bc: DAgger's round 1 (beta 1) is BC's bit for bit, "
@@ -88,14 +61,12 @@ void add_dagger(CLI::App& root) {
   cmd->add_flag("--quiet", f->quiet, "No progress on stderr");
   cmd->add_flag("--json", f->json, "Print the rounds as one JSON object on stdout");
   add_env_flags(*cmd, f->env);
-  cmd->callback([f] {
+  cmd->callback([f, cmd, settings] {
     train::DaggerOptions& o = f->options;
     o.algo = train::parse_imitation_algo(f->algo);
     o.model = train::parse_model_kind(f->model);
     o.mode = parse_mode(f->mode);
-    o.loss = train::parse_loss_kind(f->loss == "ce" ? "cross-entropy" : f->loss);
-    o.relabel_draw = train::parse_relabel_draw(f->relabel_draw);
-    o.learner_actions = train::parse_action_choice(f->learner_actions);
+    o.train = training_config(*cmd, *settings);
     o.seed = run_seed(f->seed);
     o.env = env_config(f->env);
     o.progress = !f->quiet;
@@ -111,7 +82,7 @@ void add_dagger(CLI::App& root) {
         e.threads = f->options.threads;
         return eval::evaluate_checkpoint(checkpoint, e).to_json();
       };
-    const train::DaggerResult r = train::run_dagger(o, evaluate);
+    const train::DaggerResult r = naming_flags([&] { return train::run_dagger(o, evaluate); });
     if (f->json) {
       nlohmann::json rounds = nlohmann::json::array();
       for (const auto& rec : r.rounds) rounds.push_back(train::to_json(rec));

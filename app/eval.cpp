@@ -17,7 +17,7 @@ namespace {
 struct EvalFlags {
   std::string policy = "oracle", oracle = "direct", mode, split = "train";
   std::string checkpoint;  // the learned policy of this checkpoint instead of --policy
-  std::string actions = "greedy";  // how the learned policy picks its action
+  std::string actions = "sample";  // how the learned policy picks its action: as the table scores it
   long long episodes = 500, seed = 0;
   int threads = 0, batch = 64;
   bool json = false;
@@ -48,8 +48,8 @@ void add_eval(CLI::App& root) {
                   "evaluate the learned policy of this checkpoint (raygate train) instead of --policy; "
                   "frames are rendered at the checkpoint's image size");
   cmd->add_option("--actions", f->actions,
-                  "how the learned policy acts: greedy (the most probable action) | sample (drawn from the network's "
-                  "probabilities by a coin of episode seed and step, so reruns agree)")
+                  "how the learned policy acts: sample (drawn from the network's probabilities by a coin of episode "
+                  "seed and step, so reruns agree; as `raygate table` scores it) | greedy (the most probable action)")
       ->capture_default_str()->check(CLI::IsMember({"greedy", "sample"}));
   cmd->add_option("--mode", f->mode, "easy | medium | hard")->required();
   cmd->add_option("--split", f->split, "train (MT: the 55 train instructions) | test (ZSL: the 15 test ones)")
@@ -80,6 +80,10 @@ void add_eval(CLI::App& root) {
     o.threads = thread_count(f->threads);
     o.batch_size = static_cast<int>(positive_count(f->batch, "--batch"));
     auto policy = make_policy(*f, o.config);
+    if (!f->checkpoint.empty() && !f->json)
+      std::fprintf(stderr, "eval: the network's actions are %s\n",
+                   f->actions == "sample" ? "sampled from its probabilities, as the table scores them (--actions greedy: the most probable)"
+                                          : "its most probable ones (--actions greedy)");
     if (auto* learned = dynamic_cast<train::LearnedPolicy*>(policy.get())) {  // render what the network was trained on
       if ((f->env.width && f->env.width != learned->width()) || (f->env.height && f->env.height != learned->height()))
         throw std::runtime_error(f->checkpoint + ": the network takes " + std::to_string(learned->height()) + "x" +

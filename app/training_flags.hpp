@@ -1,20 +1,37 @@
 #pragma once
-// Help texts of the training flags that `raygate train` and `raygate dagger` share word for word.
+// The training settings' flags, shared by `raygate train` and `raygate dagger`: one flag per
+// TrainConfig setting, made from its declaration (train/train_config.hpp), plus --recipe.
+#include <memory>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "train/train_config.hpp"
 
 namespace raygate::app {
 
-inline constexpr const char* kFrameInstructionsHelp =
-    "Instructions shown per training state: the state's own (or --relabel's) and up to N-1 more of the "
-    "training instructions that pick out one object of its scene, with the oracle's action towards it; "
-    "the convolutions run once per state (1: one)";
+struct TrainingFlags {
+  train::TrainConfig values;  // what the flags parsed into
+  std::string loss = train::loss_kind_name(train::TrainConfig().loss);
+  std::string recipe = "measured";
+};
 
-inline constexpr const char* kRelabelDrawHelp =
-    "How --relabel's and --frame-instructions' choices are drawn: instruction (uniformly among the state's "
-    "instructions) | object (an object of the scene first, then one of its instructions; a frame's choices "
-    "spread over its objects)";
+// Adds --recipe and one flag per setting to `cmd`; `epochs_help` replaces the epochs line.
+std::shared_ptr<TrainingFlags> add_training_flags(CLI::App& cmd, const std::string& epochs_help);
 
-inline constexpr const char* kRelabelHelp =
-    "Share of training states shown, per epoch, with another training instruction that picks out one "
-    "object of the scene, labelled with the oracle's action towards that object (0: none)";
+// The settings of a run: `base` (the recipe's, or a resumed run's), with every flag given on
+// the command line on top. Throws std::invalid_argument naming the flag of a bad value.
+train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags);
+train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags, const train::TrainConfig& base);
+
+// Runs `f`, rethrowing a SettingError as one line that names its flag.
+template <class F>
+auto naming_flags(F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const train::SettingError& e) {
+    throw std::invalid_argument(train::flag_of(e.key()) + e.rest());
+  }
+}
 
 }  // namespace raygate::app

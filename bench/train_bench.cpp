@@ -162,7 +162,7 @@ NetworkBenchReport bench_train(const NetworkBenchOptions& o) {
   const train::LossKind loss = train::parse_loss_kind(o.loss);
   auto step = [&] {
     return train::train_step(model, optimiser, data.frames.data(), data.instructions, data.actions.data(), loss,
-                             train::FrameLayout::chw, nullptr, frame_of);
+                             train::FrameLayout::chw, frame_of);
   };
   for (int i = 0; i < o.warmup; ++i) step();
   const auto t0 = Clock::now();

@@ -152,7 +152,8 @@ TrainMemoryReport run_train_memory_bench(const TrainMemoryOptions& o) {
     for (int i = 0; i < c; ++i) argv.push_back(shards[i]);
     const std::string out = (work / ("ckpt-" + std::to_string(c) + ".h5")).string();
     for (const std::string& a :
-         {std::string("--model"), o.model, std::string("--epochs"), std::to_string(o.epochs), std::string("--batch"),
+         {std::string("--recipe"), std::string("paper"),  // synthetic frames: no scenes to relabel or mirror
+          std::string("--model"), o.model, std::string("--epochs"), std::to_string(o.epochs), std::string("--batch"),
           std::to_string(o.batch), std::string("--val-fraction"), std::string("0.1"), std::string("--threads"),
           std::to_string(o.threads > 0 ? o.threads : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN))),
           std::string("--out"), out})

@@ -13,7 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "eval/per_mode.hpp"
+#include "eval/preset.hpp"
 #include "generator/config.hpp"
 #include "train/dagger.hpp"
 
@@ -87,45 +87,6 @@ nlohmann::json to_json(const TableResult& t);
 // (created if missing); each file atomically (temporary sibling, then rename).
 void write_table(const std::string& dir, const TableResult& t);
 
-// An experiment preset (data/experiments/NAME.json). Every key is documented in
-// docs/experiments.md; unknown keys are an error, missing keys keep these defaults.
-struct ExperimentConfig {
-  std::string name = "experiment";
-  std::vector<std::string> algos{"bc", "dagger"};
-  std::vector<std::string> models{"concat", "ga"};
-  std::vector<std::string> modes{"easy"};
-  // The PerMode keys take one value or one per mode (eval/per_mode.hpp).
-  PerMode<int> rounds{4};
-  PerMode<int> episodes_per_round{100};
-  PerMode<int> epochs{10};        // per round
-  int eval_episodes = 100;        // per cell and split, at the end
-  int curve_eval_episodes = 100;  // MT episodes after each round (0: no curve)
-  uint64_t seed = 1;              // run seed (train maps) and evaluation seed
-  PerMode<std::string> oracle{"direct"};  // labels and the upper-bound row: direct | scan
-  PerMode<double> oracle_margin{8};       // the oracle's clearance beyond reach (EnvConfig::oracle_margin)
-  std::string actions = "greedy"; // how the evaluated networks act: greedy | sample (and greedy too)
-  std::string learner_actions = "greedy";  // how DAgger's learner acts while collecting
-  int batch = 32;
-  double lr = 7e-4;
-  double lr_end = 0;              // > 0: each round's rate falls linearly to this
-  std::string loss = "huber";
-  PerMode<bool> mirror{false};    // mirrored training states (direct oracle only)
-  double relabel = 0;             // share of training states relabelled with other objects
-  int frame_instructions = 1;     // instructions per training frame (TrainOptions::frame_instructions)
-  std::string relabel_draw = "instruction";  // instruction | object (TrainOptions::relabel_draw)
-  bool previous_action = false;   // networks that also read the previous action
-  PerMode<bool> drop_repeats{false};  // train on each distinct state of an episode once
-  double val_fraction = 0.05;     // episodes held out of each round's training (validation line)
-  EnvConfig env;                  // image size etc.; default: the paper's 300x168
-
-  // env with the mode's oracle_margin: what the mode's oracle and its cells' runs are built from.
-  EnvConfig env_for(const std::string& mode) const;
-  void validate() const;  // throws std::invalid_argument naming the bad key
-  nlohmann::json to_json() const;
-  static ExperimentConfig from_json(const nlohmann::json& j);
-  static ExperimentConfig load(const std::string& path);  // throws naming the file
-};
-
 // Running the grid. Layout of out_dir:
 //   cells/<algo>-<model>-<mode>/   the cell's BC/DAgger run dir (train/dagger.hpp; resumable)
 //   cells/<algo>-<model>-<mode>/result.json   the cell's final MT/ZSL scores (written last)
@@ -173,7 +134,7 @@ std::string cell_name(const std::string& algo, const std::string& model, const s
 std::vector<std::string> cell_names(const ExperimentConfig& c);
 
 // The BC/DAgger run of one cell: the preset's settings, with the mode's own value of each
-// per-mode key (episodes_per_round, epochs, oracle, mirror, drop_repeats).
+// per-mode key (rounds, episodes_per_round, oracle, oracle_margin, the training settings).
 train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& algo, const std::string& model,
                                   const std::string& mode, const std::string& run_dir, int threads, bool progress);
 

@@ -66,14 +66,39 @@ std::optional<json> read_json_if(const fs::path& path) {
   return j;
 }
 
-// What the final scores of a cell or an oracle row depend on beyond its run dir. `actions`
-// only when it is not greedy, so cells scored before the key existed stay valid. env: an
+// What the final scores of a cell or an oracle row depend on beyond its run dir. env: an
 // oracle row's mode env (its margin); a cell's is the preset's, its options carrying the
 // mode's margin, so cells cached before oracle_margin existed stay valid too.
 json eval_key(const ExperimentConfig& c, const EnvConfig& env) {
-  json key = {{"eval_episodes", c.eval_episodes}, {"seed", c.seed}, {"env", env.to_json()}};
-  if (c.actions != "greedy") key["actions"] = c.actions;
+  return {{"schema", train::kRecordSchema}, {"eval_episodes", c.eval_episodes}, {"seed", c.seed},
+          {"env", env.to_json()}, {"actions", c.actions}};
+}
+
+// A recorded eval_key of any schema as the current one's: version 1 left actions out when greedy.
+json migrate_eval_key(json key) {
+  if (!key.is_object() || key.value("schema", 1) >= train::kRecordSchema) return key;
+  if (!key.contains("actions")) key["actions"] = "greedy";
+  key["schema"] = train::kRecordSchema;
   return key;
+}
+
+// Whether a cell's or an oracle row's record was made with this key and these options;
+// `why` says what differs when it was not.
+bool same_record(const json& record, const json& key, const json& options, std::string& why) {
+  try {
+    if (migrate_eval_key(record.value("key", json())) != key) {
+      why = "evaluated otherwise";
+      return false;
+    }
+    if (!options.is_null() && train::migrate_options_record(record.value("options", json())) != options) {
+      why = "trained with other options";
+      return false;
+    }
+  } catch (const std::invalid_argument& e) {
+    why = e.what();
+    return false;
+  }
+  return true;
 }
 
 // The cells, mode by mode, in the paper's row order: (algo, model, mode).
@@ -107,22 +132,10 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   o.mode = parse_mode(mode);
   o.rounds = c.rounds.for_mode(mode);
   o.episodes_per_round = c.episodes_per_round.for_mode(mode);
-  o.epochs = c.epochs.for_mode(mode);
   o.seed = c.seed;
   o.oracle = c.oracle.for_mode(mode);
   o.env = c.env_for(mode);
-  o.batch = c.batch;
-  o.lr = c.lr;
-  o.lr_end = c.lr_end;
-  o.loss = train::parse_loss_kind(c.loss);
-  o.mirror = c.mirror.for_mode(mode);
-  o.relabel = c.relabel;
-  o.frame_instructions = c.frame_instructions;
-  o.relabel_draw = train::parse_relabel_draw(c.relabel_draw);
-  o.previous_action = c.previous_action;
-  o.drop_repeats = c.drop_repeats.for_mode(mode);
-  o.learner_actions = train::parse_action_choice(c.learner_actions);
-  o.val_fraction = c.val_fraction;
+  o.train = c.train.for_mode(mode);
   o.threads = threads;
   o.out_dir = run_dir;
   o.progress = progress;
@@ -158,7 +171,8 @@ TableResult run_table(const TableRunOptions& options) {
     const EnvConfig mode_env = c.env_for(mode);
     const json key = eval_key(c, mode_env);
     OracleRow row;
-    if (cached && cached->value("key", json()) == key && cached->value("variant", "") == variant) {
+    std::string why;
+    if (cached && same_record(*cached, key, json(), why) && cached->value("variant", "") == variant) {
       row.mode = mode;
       row.variant = variant;
       row.mt = score_from_json(cached->at("mt"));
@@ -176,7 +190,7 @@ TableResult run_table(const TableRunOptions& options) {
       e.split = Split::Test;
       const AccuracyReport zsl = evaluate_accuracy(e, oracle);
       row = {mode, variant, score_of(mt), score_of(zsl)};
-      write_json(file, {{"key", key}, {"mode", mode}, {"variant", variant}, {"mt", to_json(row.mt)},
+      write_json(file, {{"schema", train::kRecordSchema}, {"key", key}, {"mode", mode}, {"variant", variant}, {"mt", to_json(row.mt)},
                         {"zsl", to_json(row.zsl)}});
     }
     say(options.progress, oracle_line(row));
@@ -200,24 +214,26 @@ TableResult run_table(const TableRunOptions& options) {
     // The BC cell of the same model and mode ran first (grid order); its round 1 is this one's.
     if (algo == "dagger" && std::count(c.algos.begin(), c.algos.end(), "bc"))
       dagger.first_round_from = (fs::path(options.out_dir) / "cells" / cell_name("bc", model, mode)).string();
-    if (cached && cached->value("key", json()) == eval_key(c, c.env) && cached->value("options", json()) == dagger.to_json()) {
+    std::string why;
+    if (cached && same_record(*cached, eval_key(c, c.env), dagger.to_json(), why)) {
       CellResult cell = cell_from_json(cached->at("cell"));
       say(options.progress, label + kFinishedEarlier + " (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +
                                 ", ZSL " + std::to_string(cell.zsl.accuracy).substr(0, 5) + ")");
       t.cells.push_back(cell);
       continue;
     }
+    const std::string stale = cached ? "; its result.json was " + why : "";
     if (options.finished_only) {
-      say(options.progress, label + kLeftOut + " (--finished-only)");
+      say(options.progress, label + kLeftOut + " (--finished-only" + stale + ")");
       continue;
     }
     if (!options.may_train(name)) {
-      say(options.progress, label + kLeftOut + " (not a --cell)");
+      say(options.progress, label + kLeftOut + " (not a --cell" + stale + ")");
       continue;
     }
     say(options.progress, label + ": " + std::to_string(dagger.rounds) + " rounds of " +
                               std::to_string(dagger.episodes_per_round) + " episodes, " +
-                              std::to_string(dagger.epochs) + " epochs each");
+                              std::to_string(dagger.train.epochs) + " epochs each");
     train::RoundEvaluator curve;
     if (c.curve_eval_episodes > 0)
       curve = [&](const std::string& checkpoint, int) {
@@ -266,7 +282,8 @@ TableResult run_table(const TableRunOptions& options) {
     cell.gemm = train::nn::gemm_backend_name(train::nn::gemm_backend());
     cell.threads = train::nn::threads_for(options.threads);
     cell.finished = utc_minute();
-    write_json(result_file, {{"key", eval_key(c, c.env)}, {"options", dagger.to_json()}, {"cell", to_json(cell)}});
+    write_json(result_file, {{"schema", train::kRecordSchema}, {"key", eval_key(c, c.env)},
+                             {"options", dagger.to_json()}, {"cell", to_json(cell)}});
     say(options.progress, label + ": MT " + std::to_string(cell.mt.accuracy).substr(0, 5) + ", ZSL " +
                               std::to_string(cell.zsl.accuracy).substr(0, 5) + " (" +
                               std::to_string(static_cast<int>(cell.wall_seconds)) + " s)");

@@ -71,7 +71,6 @@ void step(const EnvConfig& config, const Episode& episode, AgentState& state, Ac
   if (state.done()) return;
   state.pose = next_pose(config, state.pose, action);
   ++state.steps;
-  state.last_action = static_cast<int>(action);
   const int reached = reached_object(config, episode, state.pose.x, state.pose.y);
   if (reached >= 0) {
     state.reached_slot = reached;

@@ -20,9 +20,6 @@ struct AgentState {
   int steps = 0;  // actions taken so far
   Outcome outcome = Outcome::Running;
   int reached_slot = -1;  // the object slot reached, if any
-  // The action that led here, or -1 at the start: a network with the previous action as
-  // an input reads it (train/model.hpp).
-  int last_action = -1;
 
   bool done() const { return outcome != Outcome::Running; }
 };

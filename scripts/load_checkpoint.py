@@ -35,9 +35,6 @@ def build_module(attrs):
     kind = attrs["model_kind"]
     vocab = json.loads(attrs["vocabulary"])
     height, width = int(attrs["image_height"]), int(attrs["image_width"])
-    # The optional previous-action input: a one-hot (left, right, forward, none) after fc's
-    # other inputs (docs/model.md). Absent from older checkpoints.
-    previous_inputs = 4 if json.loads(attrs.get("model_config", "{}")).get("previous_action") else 0
 
     class Net(nn.Module):
         """The paper's imitation network: conv stack, GRU instruction encoder, then either
@@ -58,7 +55,7 @@ def build_module(attrs):
                 fc_in = channels * positions
             else:
                 fc_in = channels * positions + 256
-            self.fc = nn.Linear(fc_in + previous_inputs, 512)
+            self.fc = nn.Linear(fc_in, 512)
             self.policy = nn.Linear(512, 3)
 
         def features(self, images):
@@ -66,9 +63,8 @@ def build_module(attrs):
             x = torch.relu(self.conv2(x))
             return torch.relu(self.conv3(x))
 
-        def forward(self, images, tokens, previous=None):
-            """images [B,3,H,W] in [0,1]; tokens: list of B lists of token ids; previous: B
-            previous actions (0 left, 1 right, 2 forward, 3 none), for a previous-action model.
+        def forward(self, images, tokens):
+            """images [B,3,H,W] in [0,1]; tokens: list of B lists of token ids
             -> (probabilities [B,3], attention [B,64] or None)"""
             x = self.features(images)
             hidden = []
@@ -82,8 +78,6 @@ def build_module(attrs):
                 x = (x * attention[:, :, None, None]).flatten(1)
             else:
                 x = torch.cat([x.flatten(1), h], dim=1)
-            if previous_inputs:
-                x = torch.cat([x, nn.functional.one_hot(torch.tensor(previous), previous_inputs).float()], dim=1)
             x = torch.relu(self.fc(x))
             return torch.softmax(self.policy(x), dim=1), attention
 
@@ -126,11 +120,9 @@ def compare(net, attrs, preds_path, data_dirs, limit):
             s = files[k]
             frame = np.array(s["frames"][row_of[i]], dtype=np.float32) / 255.0
             tokens = episode_tokens(s, int(s["episode"][row_of[i]]))
-            row = int(row_of[i])
-            previous = [int(s["action"][row - 1]) if int(s["step"][row]) > 0 else 3]
             image = torch.from_numpy(frame).permute(2, 0, 1)[None]
             with torch.no_grad():
-                pr, at = net(image, [tokens], previous)
+                pr, at = net(image, [tokens])
             worst_p = max(worst_p, float(np.abs(pr.numpy()[0] - probs[i]).max()))
             if attention is not None:
                 worst_a = max(worst_a, float(np.abs(at.numpy()[0] - attention[i]).max()))

@@ -27,6 +27,8 @@
 #include "train/dagger.hpp"
 #include "train/model_state.hpp"
 #include "train/nn/gemm.hpp"
+#include "train/trainer.hpp"
+#include "tests/earlier_settings.hpp"
 
 namespace raygate::train {
 namespace {
@@ -41,16 +43,18 @@ class DaggerTest : public ScratchTest {
   // Small enough to run in seconds: 48x64 frames (the convs' near-minimum), few episodes.
   DaggerOptions tiny(ImitationAlgo algo, const std::string& out) const {
     DaggerOptions o;
+    o.train = test::earlier_dagger_settings();
+    o.episodes_per_round = 100;
     o.algo = algo;
     o.model = ModelKind::gated_attention;
     o.mode = Mode::Easy;
     o.rounds = 3;
     o.episodes_per_round = 12;
-    o.epochs = 1;
+    o.train.epochs = 1;
     o.seed = 5;
     o.env.width = 64;
     o.env.height = 48;
-    o.batch = 16;
+    o.train.batch = 16;
     o.threads = 2;
     o.out_dir = out;
     o.progress = false;
@@ -175,7 +179,7 @@ TEST_F(DaggerTest, DaggerRoundsRecordBetaAndWhoActed) {
   EXPECT_EQ(again.rounds.size(), 3u);
   EXPECT_EQ(fs::last_write_time(path("run/final.h5")), mtime);
   DaggerOptions other = o;
-  other.epochs = 2;
+  other.train.epochs = 2;
   EXPECT_THROW(run_dagger(other), std::runtime_error);
 }
 
@@ -214,7 +218,7 @@ TEST_F(DaggerTest, CopiesRoundOneFromABcRunWithTheSameOptions) {
   bc.rounds = 2;
   run_dagger(bc);
   DaggerOptions other_bc = bc;
-  other_bc.lr = bc.lr / 2;
+  other_bc.train.lr = bc.train.lr / 2;
   other_bc.out_dir = path("bc-other-lr");
   run_dagger(other_bc);
 
@@ -244,18 +248,16 @@ TEST_F(DaggerTest, CopiesRoundOneFromABcRunWithTheSameOptions) {
 TEST_F(DaggerTest, RelabelReachesEveryRoundsTraining) {
   DaggerOptions o = tiny(ImitationAlgo::dagger, path("relabel"));
   o.rounds = 2;
-  o.relabel = 0.5;
+  o.train.relabel = 0.5;
   const DaggerResult r = run_dagger(o);
   ASSERT_EQ(r.rounds.size(), 2u);
   for (const RoundRecord& rec : r.rounds)
-    EXPECT_EQ(json::parse(load_checkpoint_header(rec.checkpoint).train_config_json).at("relabel"), 0.5)
+    EXPECT_EQ(TrainOptions::from_json(load_checkpoint_header(rec.checkpoint).train_config_json).config.relabel, 0.5)
         << rec.checkpoint;
-  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["relabel"], 0.5);
-  EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("relabel"))
-      << "absent when unused, so earlier run folders still resume";
-  o.relabel = 0.25;
+  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["settings"]["relabel"], 0.5);
+  o.train.relabel = 0.25;
   EXPECT_THROW(run_dagger(o), std::exception);
-  o.relabel = 2;
+  o.train.relabel = 2;
   EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
@@ -263,102 +265,87 @@ TEST_F(DaggerTest, RelabelReachesEveryRoundsTraining) {
 TEST_F(DaggerTest, FrameInstructionsReachEveryRoundsTraining) {
   DaggerOptions o = tiny(ImitationAlgo::dagger, path("frame-instructions"));
   o.rounds = 2;
-  o.frame_instructions = 3;
-  o.relabel_draw = RelabelDraw::object;
+  o.train.frame_instructions = 3;
   const DaggerResult r = run_dagger(o);
   ASSERT_EQ(r.rounds.size(), 2u);
-  for (const RoundRecord& rec : r.rounds) {
-    const json trained = json::parse(load_checkpoint_header(rec.checkpoint).train_config_json);
-    EXPECT_EQ(trained.at("frame_instructions"), 3) << rec.checkpoint;
-    EXPECT_EQ(trained.at("relabel_draw"), "object") << rec.checkpoint;
-  }
-  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["frame_instructions"], 3);
-  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["relabel_draw"], "object");
-  for (const char* key : {"frame_instructions", "relabel_draw"})
-    EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains(key))
-        << key << " absent when unused, so earlier run folders still resume";
-  o.frame_instructions = 2;
+  for (const RoundRecord& rec : r.rounds)
+    EXPECT_EQ(TrainOptions::from_json(load_checkpoint_header(rec.checkpoint).train_config_json).config.frame_instructions,
+              3)
+        << rec.checkpoint;
+  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["settings"]["frame_instructions"], 3);
+  o.train.frame_instructions = 2;
   EXPECT_THROW(run_dagger(o), std::exception);
-  o.frame_instructions = 0;
+  o.train.frame_instructions = 0;
   EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
-// The previous-action network and the falling learning rate through the loop: every round
-// trains with them (the network's learner acts in the later rounds' rollouts), and a run
-// folder refuses to resume with an option changed.
-TEST_F(DaggerTest, PreviousActionAndLrEndReachEveryRound) {
-  DaggerOptions o = tiny(ImitationAlgo::dagger, path("previous"));
-  o.rounds = 2;
-  o.previous_action = true;
-  o.epochs = 2;  // the last of them at lr_end
-  o.lr_end = o.lr / 10;
-  const DaggerResult r = run_dagger(o);
-  ASSERT_EQ(r.rounds.size(), 2u);
-  EXPECT_GT(r.rounds[1].learner_steps, 0u);
-  for (const std::string& ck : {r.rounds[0].checkpoint, r.rounds[1].checkpoint, r.final_checkpoint}) {
-    const Checkpoint header = load_checkpoint_header(ck);
-    EXPECT_EQ(json::parse(header.model_config_json).at("previous_action"), true) << ck;
-    EXPECT_EQ(json::parse(header.train_config_json).at("previous_action"), true) << ck;
-    EXPECT_DOUBLE_EQ(json::parse(header.train_config_json).at("lr_end").get<double>(), o.lr / 10) << ck;
-    EXPECT_DOUBLE_EQ(json::parse(load_checkpoint(ck).optimizer_json).at("lr").get<double>(), o.lr / 10) << ck;
-    EXPECT_TRUE(load_model(ck)->config().previous_action) << ck;
-  }
-  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["previous_action"], true);
-  EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("lr_end"));
-  EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("previous_action"))
-      << "absent when unused, so earlier run folders still resume";
-  o.previous_action = false;
-  EXPECT_THROW(run_dagger(o), std::exception);
-}
-
-// A learner that samples while collecting: its rounds record the sampled policy, act
-// otherwise than the greedy learner on the same maps (the oracle's steps and round 1 are
-// the same), and a folder of one refuses to resume as the other.
-TEST_F(DaggerTest, SampledLearnerCollectsItsOwnStates) {
-  DaggerOptions greedy = tiny(ImitationAlgo::dagger, path("greedy-learner"));
-  greedy.rounds = 2;
-  DaggerOptions sampled = greedy;
-  sampled.out_dir = path("sampled-learner");
-  sampled.learner_actions = ActionChoice::sample;
-  const DaggerResult g = run_dagger(greedy), s = run_dagger(sampled);
-  ASSERT_EQ(g.rounds.size(), 2u);
-  ASSERT_EQ(s.rounds.size(), 2u);
-  EXPECT_EQ(fs::path(g.rounds[0].shard).filename(), fs::path(s.rounds[0].shard).filename())
-      << "round 1 is all oracle: the same shard";
-  dataset::ShardReader gs(g.rounds[1].shard), ss(s.rounds[1].shard);
-  EXPECT_EQ(json::parse(gs.meta().config_json).at("generation").at("learner"), "learned-ga");
-  EXPECT_EQ(json::parse(ss.meta().config_json).at("generation").at("learner"), "learned-ga-sampled");
-  EXPECT_NE(fs::path(g.rounds[1].shard).filename(), fs::path(s.rounds[1].shard).filename());
-  // Both start every episode on the same map with the same coin for who acts; the first
-  // learner step where the two learners' actions differ shows the sampling.
-  ASSERT_EQ(gs.episodes().size(), ss.episodes().size());
-  size_t differing = 0, compared = 0;
-  for (size_t e = 0; e < gs.episodes().size(); ++e) {
-    const auto& ge = gs.episodes()[e];
-    const auto& se = ss.episodes()[e];
-    EXPECT_EQ(ge.seed, se.seed);
-    for (int32_t t = 0; t < std::min(ge.length, se.length); ++t) {
-      const dataset::StepRecord& a = gs.steps()[ge.first_step + t];
-      const dataset::StepRecord& b = ss.steps()[se.first_step + t];
-      EXPECT_EQ(a.actor, b.actor);
-      if (a.action != b.action) {
-        EXPECT_EQ(a.actor, static_cast<uint8_t>(dataset::Actor::Learner)) << "only the learner acts otherwise";
-        ++differing;
-        break;  // the trajectories part here
-      }
-      ++compared;
+// A run's options carry their schema and every setting; a record of schema 1 (flat, the
+// settings at their then defaults left out) reads as the same options, and one made with a
+// setting since removed is refused by name.
+TEST_F(DaggerTest, RunRecordsCarryTheirSchemaAndEarlierOnesMigrate) {
+  DaggerOptions o = tiny(ImitationAlgo::dagger, path("schema"));
+  const json now = o.to_json();
+  EXPECT_EQ(now.at("schema"), kRecordSchema);
+  EXPECT_EQ(now.at("settings"), o.train.to_json());
+  EXPECT_EQ(migrate_options_record(now), now);
+  json v1 = {{"algo", "dagger"}, {"model", "ga"}, {"mode", "easy"}, {"rounds", o.rounds},
+             {"episodes_per_round", o.episodes_per_round}, {"epochs", o.train.epochs}, {"seed", o.seed},
+             {"oracle", "direct"}, {"env", o.env.to_json()}, {"batch", o.train.batch}, {"lr", o.train.lr},
+             {"loss", "huber"}, {"mirror", false}, {"val_fraction", o.train.val_fraction}};
+  EXPECT_EQ(migrate_options_record(v1), now);
+  json relabelled = v1;
+  relabelled["relabel"] = 0.5;
+  relabelled["frame_instructions"] = 4;
+  o.train.relabel = 0.5;
+  o.train.frame_instructions = 4;
+  EXPECT_EQ(migrate_options_record(relabelled), o.to_json());
+  const json removed_settings = {
+      {"previous_action", true}, {"lr_end", 1e-4}, {"learner_actions", "sample"}, {"relabel_draw", "object"}};
+  for (const auto& [key, value] : removed_settings.items()) {
+    json removed = v1;
+    removed[key] = value;
+    try {
+      migrate_options_record(removed);
+      FAIL() << key << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
     }
   }
-  EXPECT_GT(differing, 0u);
-  EXPECT_GT(compared, 0u);
-  EXPECT_EQ(read_json(fs::path(sampled.out_dir) / "state.json")["options"]["learner_actions"], "sample");
-  EXPECT_FALSE(greedy.to_json().contains("learner_actions"))
-      << "absent when greedy, so earlier run folders still resume";
-  DaggerOptions bc = sampled;
-  bc.algo = ImitationAlgo::bc;
-  EXPECT_FALSE(bc.to_json().contains("learner_actions")) << "BC never lets its learner act";
-  sampled.learner_actions = ActionChoice::greedy;
-  EXPECT_THROW(run_dagger(sampled), std::exception);
+  json newer = now;
+  newer["schema"] = kRecordSchema + 1;
+  EXPECT_THROW(migrate_options_record(newer), std::invalid_argument);
+}
+
+// A run folder left by the code before the record schema (tests/fixtures/v1-run: killed
+// after round 1 of 2, its options in the flat version-1 form) resumes when its command is
+// run again, now spelled without the tuning flags that have become the defaults.
+TEST_F(DaggerTest, ARunFolderOfTheEarlierSchemaResumes) {
+  const fs::path dir = path("v1");
+  fs::create_directories(dir);
+  fs::copy(fs::path(RAYGATE_SOURCE_DIR) / "tests/fixtures/v1-run", dir / "run", fs::copy_options::recursive);
+  auto bytes = [](const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string round1 = bytes(dir / "run/round-1.h5");
+  const std::string command = "cd " + dir.string() + " && " + RAYGATE_BINARY +
+                              " dagger --algo bc --model ga --mode easy --rounds 2 --episodes-per-round 3 --epochs 1"
+                              " --width 64 --height 48 --threads 1 --seed 3 --eval-episodes 2 --out run"
+                              " >out.txt 2>err.txt";
+  const int status = std::system(command.c_str());
+  const std::string err = bytes(dir / "err.txt");
+  ASSERT_EQ(WEXITSTATUS(status), 0) << err;
+  EXPECT_NE(err.find("resuming run after round 1 of 2"), std::string::npos) << err;
+  const json state = read_json(dir / "run/state.json");
+  EXPECT_EQ(state.at("schema"), kRecordSchema);
+  EXPECT_EQ(state.at("options").at("schema"), kRecordSchema);
+  EXPECT_EQ(state.at("rounds").size(), 2u);
+  EXPECT_TRUE(state.at("finished").get<bool>());
+  EXPECT_TRUE(fs::exists(dir / "run/final.h5"));
+  EXPECT_EQ(bytes(dir / "run/round-1.h5"), round1) << "round 1 is kept as the earlier code left it";
+  // Another setting than the run's is still refused.
+  const int other = std::system((command.substr(0, command.find(" >out")) + " --relabel 0.25 >/dev/null 2>&1").c_str());
+  EXPECT_NE(WEXITSTATUS(other), 0);
 }
 
 // ---- kill -9 and resume, through the command line ----------------------------------------

@@ -131,13 +131,10 @@ TEST(World, TurnsMovesWallsAndEndings) {
   EnvConfig config;
   Episode e = make_episode(config, Mode::Easy, Split::Train, episode_seed(SeedStream::Train, 0, 0));
   AgentState s = initial_state(e);
-  EXPECT_EQ(s.last_action, -1);  // nothing done yet
   step(config, e, s, Action::TurnLeft);
   EXPECT_NEAR(s.pose.heading, config.turn_degrees * M_PI / 180, 1e-12);
-  EXPECT_EQ(s.last_action, static_cast<int>(Action::TurnLeft));
   step(config, e, s, Action::TurnRight);
   EXPECT_NEAR(s.pose.heading, 0, 1e-12);
-  EXPECT_EQ(s.last_action, static_cast<int>(Action::TurnRight));
   // Walking into the wall behind: the agent stops agent_radius from it.
   for (int i = 0; i < 6; ++i) step(config, e, s, Action::TurnLeft);
   for (int i = 0; i < 10; ++i) step(config, e, s, Action::Forward);

@@ -22,6 +22,7 @@
 #include "train/dagger.hpp"
 #include "train/trainer.hpp"
 #include "tests/scratch_test.hpp"
+#include "tests/earlier_settings.hpp"
 
 namespace raygate {
 namespace {
@@ -73,13 +74,14 @@ TEST(Mirror, TheDirectOraclesLabelsAreMirrorSymmetric) {
 TEST(Mirror, TheScanOracleIsNotSymmetricSoTheLoopsRefuseIt) {
   train::DaggerOptions o;
   o.out_dir = "run";
-  o.mirror = true;
+  o.train.mirror = true;
   o.oracle = "scan";
   try {
     o.validate();
     FAIL() << "mirror with the scan oracle was accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("--mirror needs the direct oracle"), std::string::npos) << e.what();
+  } catch (const train::SettingError& e) {  // the command line names it --mirror
+    EXPECT_EQ(e.key(), "mirror");
+    EXPECT_NE(std::string(e.what()).find("mirror needs the direct oracle"), std::string::npos) << e.what();
   }
   o.oracle = "direct";
   EXPECT_NO_THROW(o.validate());
@@ -124,16 +126,17 @@ class MirrorTraining : public ScratchTest {
   }
   train::TrainOptions options(const std::string& out) const {
     train::TrainOptions o;
+    o.config = test::earlier_train_settings();
     o.data = {(dir_ / "d").string()};
     o.out = (dir_ / out).string();
-    o.epochs = 2;
-    o.batch = 8;
+    o.config.epochs = 2;
+    o.config.batch = 8;
     o.threads = 1;
-    o.lr = 3e-4;
-    o.val_fraction = 0.2;
+    o.config.lr = 3e-4;
+    o.config.val_fraction = 0.2;
     o.seed = 3;
     o.progress = false;
-    o.mirror = true;
+    o.config.mirror = true;
     return o;
   }
 };
@@ -143,7 +146,12 @@ TEST_F(MirrorTraining, BatchesShowFlaggedStatesMirroredWithSwappedTurns) {
   const auto states = data.all_states();
   std::vector<uint8_t> flags(states.size());
   for (size_t i = 0; i < flags.size(); ++i) flags[i] = i % 3 == 0;
-  train::BatchStream plain(data, states, 5, false), flipped(data, states, 5, true, train::FrameLayout::hwc, flags);
+  train::BatchPlan as_recorded, mirrored;
+  as_recorded.states = mirrored.states = states;
+  as_recorded.batch_size = mirrored.batch_size = 5;
+  as_recorded.prefetch = false;
+  mirrored.mirrored = flags;
+  train::BatchStream plain(data, as_recorded), flipped(data, mirrored);
   train::Batch a, b;
   size_t seen = 0;
   int turns_swapped = 0;
@@ -158,14 +166,14 @@ TEST_F(MirrorTraining, BatchesShowFlaggedStatesMirroredWithSwappedTurns) {
         for (int x = 0; x < w; ++x)
           ASSERT_EQ(pb[(y * w + x) * 3 + 1], pa[(y * w + (m ? w - 1 - x : x)) * 3 + 1]) << seen;
       EXPECT_EQ(b.labels[i], m ? train::mirror_label(a.labels[i]) : a.labels[i]);
-      EXPECT_EQ(b.previous[i], m ? train::mirror_label(a.previous[i]) : a.previous[i]);
       turns_swapped += m && a.labels[i] != 2;
       EXPECT_EQ(b.tokens[i], a.tokens[i]);
     }
   }
   EXPECT_EQ(seen, states.size());
   EXPECT_GT(turns_swapped, 0);  // the synthetic labels include turns
-  EXPECT_THROW(train::BatchStream(data, states, 5, false, train::FrameLayout::hwc, {1, 0}), std::invalid_argument);
+  as_recorded.mirrored = {1, 0};
+  EXPECT_THROW(train::BatchStream(data, as_recorded), std::invalid_argument);
 }
 
 TEST_F(MirrorTraining, ChangesTheRunButStaysDeterministicAndResumable) {
@@ -174,17 +182,17 @@ TEST_F(MirrorTraining, ChangesTheRunButStaysDeterministicAndResumable) {
   train::TrainOptions again = options("again.h5");
   train::train(again);
   train::TrainOptions plain = options("plain.h5");
-  plain.mirror = false;
+  plain.config.mirror = false;
   train::train(plain);
   const auto m = train::load_checkpoint(o.out), m2 = train::load_checkpoint(again.out),
              p = train::load_checkpoint(plain.out);
   EXPECT_EQ(m.parameters.back().values, m2.parameters.back().values);
   EXPECT_NE(m.parameters.back().values, p.parameters.back().values);
   // The checkpoint records the flag; resuming with the other setting is refused.
-  EXPECT_EQ(train::TrainOptions::from_json(m.train_config_json).mirror, true);
+  EXPECT_EQ(train::TrainOptions::from_json(m.train_config_json).config.mirror, true);
   plain.resume = plain.out;
-  plain.mirror = true;
-  plain.epochs = 3;
+  plain.config.mirror = true;
+  plain.config.epochs = 3;
   try {
     train::train(plain);
     FAIL() << "resume with another --mirror was accepted";
@@ -210,11 +218,11 @@ TEST_F(MirrorTraining, RefusesDataLabelledByTheScanOracle) {
     FAIL() << "mirrored training on scan-oracle data was accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_EQ(std::string(e.what()), shard + ": labelled by oracle-scan, whose labels are not mirror-symmetric: "
-                                             "--mirror needs the direct oracle's data");
+                                             "mirroring (on by default) needs the direct oracle's data; give --no-mirror");
   }
   EXPECT_FALSE(fs::exists(o.out));
-  o.mirror = false;  // without the mirror the same data trains
-  o.epochs = 1;
+  o.config.mirror = false;  // without the mirror the same data trains
+  o.config.epochs = 1;
   EXPECT_NO_THROW(train::train(o));
 }
 

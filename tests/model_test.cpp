@@ -131,16 +131,13 @@ TEST(Model, OutputsAreProbabilitiesAndGates) {
 
 // The whole network's backward against central differences of its loss, in double.
 template <class Objective>
-void check_network_gradient(ModelKind kind, Objective objective, const char* what, bool previous_action = false) {
+void check_network_gradient(ModelKind kind, Objective objective, const char* what) {
   SCOPED_TRACE(what);
   nn::set_threads(1);  // the threaded paths are checked layer by layer
-  ModelConfig config = small_config(kind);
-  config.previous_action = previous_action;
-  Network<double> net(config, 9);
+  Network<double> net(small_config(kind), 9);
   const auto frames = random_frames<double>(net.config(), 3, 4);
-  const int* previous = previous_action ? kPrevious.data() : nullptr;
   net.zero_grad();
-  net.forward(frames.data(), kInstructions, FrameLayout::chw, previous);
+  net.forward(frames.data(), kInstructions, FrameLayout::chw);
   objective(net, true);
   Random pick(77);
   int checked = 0;
@@ -150,10 +147,10 @@ void check_network_gradient(ModelKind kind, Objective objective, const char* wha
       const size_t i = p->size() <= 6 ? s : pick.below(p->size());
       const double keep = p->value[i], h = 1e-6;
       p->value[i] = keep + h;
-      net.forward(frames.data(), kInstructions, FrameLayout::chw, previous);
+      net.forward(frames.data(), kInstructions, FrameLayout::chw);
       const double up = objective(net, false);
       p->value[i] = keep - h;
-      net.forward(frames.data(), kInstructions, FrameLayout::chw, previous);
+      net.forward(frames.data(), kInstructions, FrameLayout::chw);
       const double down = objective(net, false);
       p->value[i] = keep;
       const double fd = (up - down) / (2 * h), analytic = p->grad[i];
@@ -176,47 +173,8 @@ TEST(Model, WholeNetworkGradientMatchesFiniteDifferences) {
       };
       const std::string what = model_kind_name(kind) + " " + loss_kind_name(loss);
       check_network_gradient(kind, objective, what.c_str());
-      check_network_gradient(kind, objective, (what + " with the previous action").c_str(), true);
     }
   }
-}
-
-// The previous-action option: a one-hot after fc's other inputs, which the network reads.
-TEST(Model, ThePreviousActionIsAnInputToFc) {
-  for (ModelKind kind : {ModelKind::gated_attention, ModelKind::concat}) {
-    SCOPED_TRACE(model_kind_name(kind));
-    ModelConfig c = small_config(kind);
-    const int plain_inputs = Network<double>(c, 3).parameter("fc.weight").shape[1];
-    c.previous_action = true;
-    Network<double> net(c, 3);
-    EXPECT_EQ(net.parameter("fc.weight").shape, (std::vector<int>{c.fc, plain_inputs + kPreviousActionInputs}));
-    const auto frames = random_frames<double>(c, 3, 8);
-    EXPECT_THROW(net.forward(frames.data(), kInstructions), std::runtime_error);  // no previous actions given
-    const std::vector<int> bad{0, 4, 1};
-    EXPECT_THROW(net.forward(frames.data(), kInstructions, FrameLayout::chw, bad.data()), std::runtime_error);
-
-    net.forward(frames.data(), kInstructions, FrameLayout::chw, kPrevious.data());
-    const std::vector<double> before(net.logits(), net.logits() + 9);
-    const std::vector<int> other{1, 0, 2};  // only sample 0's previous action differs
-    net.forward(frames.data(), kInstructions, FrameLayout::chw, other.data());
-    EXPECT_NE(net.logits()[0], before[0]);
-    for (int i = 3; i < 9; ++i) EXPECT_EQ(net.logits()[i], before[i]);
-
-    // fc.weight's previous-action columns get gradient only where the one-hot is 1.
-    net.zero_grad();
-    const std::vector<int> forward_only{2, 2, 2};
-    net.forward(frames.data(), kInstructions, FrameLayout::chw, forward_only.data());
-    net.backward(kActions.data(), LossKind::cross_entropy);
-    const auto& w = net.parameter("fc.weight");
-    double used = 0, unused = 0;
-    for (int r = 0; r < c.fc; ++r)
-      for (int k = 0; k < kPreviousActionInputs; ++k)
-        (k == 2 ? used : unused) += std::fabs(w.grad[static_cast<size_t>(r) * w.shape[1] + plain_inputs + k]);
-    EXPECT_GT(used, 0);
-    EXPECT_EQ(unused, 0);
-  }
-  EXPECT_EQ(previous_action_index(-1), 3);
-  EXPECT_EQ(previous_action_index(1), 1);
 }
 
 TEST(Model, BackwardAccumulates) {
@@ -267,7 +225,7 @@ TEST(Model, SharedFramesEqualRepeatedFrames) {
     for (int f : frame_of) copies.insert(copies.end(), two.begin() + f * n, two.begin() + (f + 1) * n);
     shared.zero_grad();
     repeated.zero_grad();
-    shared.forward(two.data(), kInstructions, FrameLayout::chw, nullptr, frame_of);
+    shared.forward(two.data(), kInstructions, FrameLayout::chw, frame_of);
     repeated.forward(copies.data(), kInstructions);
     EXPECT_EQ(shared.frames(), 2);
     EXPECT_EQ(repeated.frames(), 3);
@@ -286,8 +244,8 @@ TEST(Model, SharedFramesEqualRepeatedFrames) {
   }
   Network<double> net(small_config(ModelKind::gated_attention), 9);
   const auto two = random_frames<double>(net.config(), 2, 10);
-  EXPECT_THROW(net.forward(two.data(), kInstructions, FrameLayout::chw, nullptr, {0, 1}), std::runtime_error);
-  EXPECT_THROW(net.forward(two.data(), kInstructions, FrameLayout::chw, nullptr, {0, -1, 1}), std::runtime_error);
+  EXPECT_THROW(net.forward(two.data(), kInstructions, FrameLayout::chw, {0, 1}), std::runtime_error);
+  EXPECT_THROW(net.forward(two.data(), kInstructions, FrameLayout::chw, {0, -1, 1}), std::runtime_error);
 }
 
 TEST(Model, FloatMatchesDouble) {

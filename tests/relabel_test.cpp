@@ -19,6 +19,7 @@
 #include "train/batches.hpp"
 #include "train/relabel.hpp"
 #include "train/trainer.hpp"
+#include "tests/earlier_settings.hpp"
 
 namespace raygate {
 namespace {
@@ -217,7 +218,13 @@ TEST_F(RelabelTest, BatchesShowThePlannedChoice) {
   for (uint32_t c : train::relabel_plan(relabels, states, 0, 5, 0)) EXPECT_EQ(c, 0u);
   for (uint32_t c : train::relabel_plan(relabels, states, 1, 5, 0)) EXPECT_NE(c, 0u);
 
-  train::BatchStream stream(data, states, 4, false, train::FrameLayout::hwc, {}, &relabels, plan);
+  train::BatchPlan shown;
+  shown.states = states;
+  shown.batch_size = 4;
+  shown.prefetch = false;
+  shown.relabels = &relabels;
+  shown.relabel_choice = plan;
+  train::BatchStream stream(data, std::move(shown));
   train::Batch b;
   size_t i = 0;
   while (stream.next(b))
@@ -259,8 +266,23 @@ TEST_F(RelabelTest, BatchesShowExtraChoicesWithTheSameFrame) {
 
   std::vector<uint8_t> mirrored(states.size(), 0);
   for (size_t i = 0; i < states.size(); i += 2) mirrored[i] = 1;
-  train::BatchStream stream(data, states, 4, true, train::FrameLayout::hwc, mirrored, &relabels, plan, extra, more);
-  train::BatchStream single(data, states, 4, false, train::FrameLayout::hwc, mirrored, &relabels, plan);
+  train::BatchPlan shared;
+  shared.states = states;
+  shared.batch_size = 4;
+  shared.prefetch = true;
+  shared.mirrored = mirrored;
+  shared.relabels = &relabels;
+  shared.relabel_choice = plan;
+  shared.extra = extra;
+  shared.extra_choice = more;
+  train::BatchPlan alone;
+  alone.states = states;
+  alone.batch_size = 4;
+  alone.prefetch = false;
+  alone.mirrored = mirrored;
+  alone.relabels = &relabels;
+  alone.relabel_choice = plan;
+  train::BatchStream stream(data, std::move(shared)), single(data, std::move(alone));
   train::Batch b, one;
   size_t i = 0;
   while (stream.next(b)) {
@@ -286,13 +308,20 @@ TEST_F(RelabelTest, BatchesShowExtraChoicesWithTheSameFrame) {
     EXPECT_EQ(row, b.size);
   }
   EXPECT_EQ(i, states.size());
-  EXPECT_THROW(train::BatchStream(data, states, 4, false, train::FrameLayout::hwc, {}, &relabels, plan, extra, {}),
-               std::invalid_argument);
+  train::BatchPlan missing;
+  missing.states = states;
+  missing.batch_size = 4;
+  missing.prefetch = false;
+  missing.relabels = &relabels;
+  missing.relabel_choice = plan;
+  missing.extra = extra;
+  missing.extra_choice.clear();
+  EXPECT_THROW(train::BatchStream(data, std::move(missing)), std::invalid_argument);
 }
 
-// Drawn object first, a relabelled sample names each object of its scene about equally
-// often, however many instructions name it; drawn by instruction, in proportion to them.
-TEST_F(RelabelTest, ObjectDrawGivesEachObjectOfTheSceneAnEqualShare) {
+// A relabelled sample names each object of its scene in proportion to the instructions that
+// name it: the draw is uniform among the state's instructions.
+TEST_F(RelabelTest, TheDrawIsUniformAmongTheInstructions) {
   const train::TrainingData data({shard(Mode::Medium, 12)});
   const train::Relabels relabels(data, 1);
   // A state whose other choices name several objects, some by more instructions than others.
@@ -314,59 +343,14 @@ TEST_F(RelabelTest, ObjectDrawGivesEachObjectOfTheSceneAnEqualShare) {
   const std::vector<train::StateRef> one(400, uneven);
   const auto& choices = relabels.choices(uneven);
   const double others = static_cast<double>(choices.size() - 1);
-  for (const auto draw : {train::RelabelDraw::object, train::RelabelDraw::instruction}) {
-    std::map<int, int> drawn;
-    for (const uint32_t c : train::relabel_plan(relabels, one, 1, 5, 0, draw)) {
-      ASSERT_GE(c, 1u);
-      ASSERT_LT(c, choices.size());
-      ++drawn[choices[c].slot];
-    }
-    for (auto [slot, n] : per_slot) {
-      const double expected = draw == train::RelabelDraw::object ? 1.0 / per_slot.size() : n / others;
-      EXPECT_NEAR(drawn[slot] / 400.0, expected, 0.08)
-          << train::relabel_draw_name(draw) << ": object " << slot << " has " << n << " of " << others << " choices";
-    }
+  std::map<int, int> drawn;
+  for (const uint32_t c : train::relabel_plan(relabels, one, 1, 5, 0)) {
+    ASSERT_GE(c, 1u);
+    ASSERT_LT(c, choices.size());
+    ++drawn[choices[c].slot];
   }
-  EXPECT_EQ(train::parse_relabel_draw("object"), train::RelabelDraw::object);
-  EXPECT_THROW(train::parse_relabel_draw("slot"), std::invalid_argument);
-}
-
-// Drawn object first, a frame's extra choices name every other object of the scene before
-// any object twice.
-TEST_F(RelabelTest, ObjectDrawSpreadsAFramesChoicesOverItsObjects) {
-  const train::TrainingData data({shard(Mode::Medium, 8)});
-  const train::Relabels relabels(data, 1);
-  const auto states = data.all_states();
-  const auto draw = train::RelabelDraw::object;
-  const auto plan = train::relabel_plan(relabels, states, 0.5, 5, 0, draw);
-  const int extra = 3;
-  const auto more = train::extra_choices(relabels, states, plan, extra, 5, 0, draw);
-  ASSERT_EQ(more.size(), states.size() * extra);
-  EXPECT_EQ(more, train::extra_choices(relabels, states, plan, extra, 5, 0, draw)) << "seeded by (seed, epoch) only";
-  EXPECT_NE(more, train::extra_choices(relabels, states, plan, extra, 5, 0)) << "not the instruction draw";
-  size_t spread = 0;
-  for (size_t i = 0; i < states.size(); ++i) {
-    const auto& choices = relabels.choices(states[i]);
-    const int plan_slot = choices[plan[i]].slot;
-    std::set<int> other_slots;
-    for (size_t c = 0; c < choices.size(); ++c)
-      if (c != plan[i] && choices[c].slot != plan_slot) other_slots.insert(choices[c].slot);
-    std::set<uint32_t> shown{plan[i]};
-    std::set<int> slots;
-    int taken = 0;
-    for (int k = 0; k < extra; ++k) {
-      const uint32_t c = more[i * extra + k];
-      if (c == train::kNoChoice) continue;
-      ASSERT_LT(c, choices.size());
-      EXPECT_TRUE(shown.insert(c).second) << "state " << i << " shows choice " << c << " twice";
-      if (choices[c].slot != plan_slot) slots.insert(choices[c].slot);
-      ++taken;
-    }
-    EXPECT_EQ(taken, std::min<int>(extra, static_cast<int>(choices.size()) - 1)) << "state " << i;
-    EXPECT_EQ(slots.size(), std::min<size_t>(taken, other_slots.size())) << "state " << i;
-    spread += other_slots.size() >= 2;
-  }
-  EXPECT_GT(spread, states.size() / 2) << "most medium states have several other objects to spread over";
+  for (auto [slot, n] : per_slot)
+    EXPECT_NEAR(drawn[slot] / 400.0, n / others, 0.08) << "object " << slot << " has " << n << " of " << others << " choices";
 }
 
 TEST_F(RelabelTest, ShardsWithoutAWorldAreRefusedByName) {
@@ -383,50 +367,40 @@ TEST_F(RelabelTest, ShardsWithoutAWorldAreRefusedByName) {
 
 TEST_F(RelabelTest, TheTrainerRecordsAndResumesTheOption) {
   train::TrainOptions o;
-  o.relabel = 0.5;
-  EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).relabel, 0.5);
-  o.frame_instructions = 3;
-  EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).frame_instructions, 3);
-  EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).relabel_draw, train::RelabelDraw::instruction);
-  o.relabel_draw = train::RelabelDraw::object;
-  EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).relabel_draw, train::RelabelDraw::object);
+  o.config = test::earlier_train_settings();
+  o.config.relabel = 0.5;
+  EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).config.relabel, 0.5);
+  o.config.frame_instructions = 3;
+  EXPECT_EQ(train::TrainOptions::from_json(o.to_json()).config.frame_instructions, 3);
   o.data = {shard(Mode::Easy, 10)};
   o.out = path("a.h5");
-  o.epochs = 1;
-  o.batch = 8;
+  o.config.epochs = 1;
+  o.config.batch = 8;
   o.threads = 1;
-  o.val_fraction = 0.2;
+  o.config.val_fraction = 0.2;
   o.progress = false;
   const train::TrainResult r = train::train(o);
   EXPECT_EQ(r.epochs_done, 1);
   train::TrainOptions resume = o;
-  resume.relabel = 0.25;
+  resume.config.relabel = 0.25;
   resume.resume = o.out;
   resume.out = path("b.h5");
-  resume.epochs = 2;
+  resume.config.epochs = 2;
   try {
     train::train(resume);
     FAIL() << "resumed a relabelled run with another share";
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("--relabel"), std::string::npos) << e.what();
   }
-  resume.relabel = o.relabel;
-  resume.frame_instructions = 2;
+  resume.config.relabel = o.config.relabel;
+  resume.config.frame_instructions = 2;
   try {
     train::train(resume);
     FAIL() << "resumed with another number of instructions per frame";
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("--frame-instructions"), std::string::npos) << e.what();
   }
-  resume.frame_instructions = o.frame_instructions;
-  resume.relabel_draw = train::RelabelDraw::instruction;
-  try {
-    train::train(resume);
-    FAIL() << "resumed with another relabel draw";
-  } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find("--relabel-draw"), std::string::npos) << e.what();
-  }
-  resume.relabel_draw = o.relabel_draw;
+  resume.config.frame_instructions = o.config.frame_instructions;
   EXPECT_EQ(train::train(resume).epochs_done, 2) << "the same options resume";
 }
 

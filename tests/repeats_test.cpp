@@ -11,6 +11,7 @@
 #include "tests/swaying_policy.hpp"
 #include "train/repeats.hpp"
 #include "train/trainer.hpp"
+#include "tests/earlier_settings.hpp"
 
 namespace raygate::train {
 namespace {
@@ -44,44 +45,39 @@ TEST_F(RepeatsTest, ASwayKeepsItsDistinctStatesOnly) {
   const auto all = data.all_states();
 
   // Two poses per episode (the start, and one turn left of it), so two distinct frames.
-  const auto kept = without_repeats(data, all, false);
+  const auto kept = without_repeats(data, all);
   ASSERT_EQ(kept.size(), static_cast<size_t>(kEpisodes * 2));
   for (size_t i = 0; i < kept.size(); ++i) {
     EXPECT_EQ(data.step(kept[i]).step, i % 2) << "the first visits are kept, in order";
     EXPECT_EQ(data.step(kept[i]).episode, i / 2);
   }
-
-  // With the previous action as an input, the start pose first seen after no action and then
-  // after a right turn is two samples: three per episode.
-  const auto by_previous = without_repeats(data, all, true);
-  ASSERT_EQ(by_previous.size(), static_cast<size_t>(kEpisodes * 3));
-  for (size_t i = 0; i < by_previous.size(); ++i) EXPECT_EQ(data.step(by_previous[i]).step, i % 3);
 }
 
 TEST_F(RepeatsTest, OracleEpisodesHaveNone) {
   const TrainingData data({record("oracle", false)});
   const auto all = data.all_states();
-  EXPECT_EQ(without_repeats(data, all, false), all);
+  EXPECT_EQ(without_repeats(data, all), all);
 }
 
 TEST_F(RepeatsTest, TheTrainerLeavesThemOutOfBothSides) {
   TrainOptions o;
+  o.config = test::earlier_train_settings();
   o.data = {record("sway", true)};
   o.out = path("c.h5");
-  o.epochs = 1;
-  o.batch = 4;
+  o.config.epochs = 1;
+  o.config.batch = 4;
   o.threads = 1;
-  o.val_fraction = 0.34;  // two of the six episodes
+  o.config.val_fraction = 0.34;  // two of the six episodes
   o.progress = false;
-  o.drop_repeats = true;
+  o.config.drop_repeats = true;
   const TrainResult r = train(o);
   EXPECT_EQ(r.train_states + r.validation_states, static_cast<size_t>(kEpisodes * 2));
   EXPECT_EQ(r.validation_states, 4u);
   EXPECT_EQ(r.repeats_dropped, static_cast<size_t>(kEpisodes * (EnvConfig{}.max_steps - 2)));
   // A resume must keep the setting.
   o.resume = o.out;
-  o.epochs = 2;
-  o.drop_repeats = false;
+  o.config.epochs = 2;
+  o.config.drop_repeats = false;
   EXPECT_THROW(train(o), std::exception);
 }
 

@@ -242,8 +242,8 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
     for (const char* model : {"concat", "ga"}) {
       const train::DaggerOptions small_cell = cell_options(small, algo, model, "easy", "run", 1, false);
       train::DaggerOptions full_cell = cell_options(full, algo, model, "easy", "run", 1, false);
-      EXPECT_EQ(full_cell.epochs, 2 * small_cell.epochs) << algo << " " << model;
-      full_cell.epochs = small_cell.epochs;
+      EXPECT_EQ(full_cell.train.epochs, 2 * small_cell.train.epochs) << algo << " " << model;
+      full_cell.train.epochs = small_cell.train.epochs;
       EXPECT_EQ(small_cell.to_json(), full_cell.to_json()) << algo << " " << model;
     }
   EXPECT_EQ(small.eval_episodes, full.eval_episodes);
@@ -251,9 +251,11 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_EQ(small.curve_eval_episodes, full.curve_eval_episodes);
   EXPECT_EQ(small.actions, full.actions);
   EXPECT_EQ(small.env.to_json(), full.env.to_json());
-  EXPECT_TRUE(small.drop_repeats.for_mode("easy"));
-  EXPECT_FALSE(full.drop_repeats.for_mode("medium"));
-  EXPECT_FALSE(full.drop_repeats.for_mode("hard"));
+  EXPECT_TRUE(small.train.for_mode("easy").drop_repeats);
+  EXPECT_FALSE(full.train.for_mode("medium").drop_repeats);
+  EXPECT_FALSE(full.train.for_mode("hard").drop_repeats);
+  // The small preset's settings are the defaults: a preset without those keys gets them.
+  EXPECT_EQ(small.train.for_mode("easy"), train::TrainConfig());
 
   EXPECT_THROW(ExperimentConfig::from_json({{"rounds", 0}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"modes", {"easy", "extreme"}}}), std::invalid_argument);
@@ -261,37 +263,36 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_THROW(ExperimentConfig::from_json({{"lr", -1}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"mirror", "yes"}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"mirror", true}, {"oracle", "scan"}}), std::invalid_argument);
-  EXPECT_TRUE(ExperimentConfig::from_json({{"mirror", true}}).mirror.for_mode("easy"));
-  EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).mirror.for_mode("easy"));
-  EXPECT_EQ(ExperimentConfig::from_json({{"relabel", 0.5}}).relabel, 0.5);
-  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).relabel, 0);
+  EXPECT_FALSE(ExperimentConfig::from_json({{"mirror", false}}).train.for_mode("easy").mirror);
+  const train::TrainConfig defaults = ExperimentConfig::from_json(nlohmann::json::object()).train.for_mode("easy");
+  EXPECT_EQ(defaults, train::TrainConfig()) << "a preset without training keys trains with the defaults";
+  EXPECT_EQ(ExperimentConfig::from_json({{"relabel", 0.25}}).train.for_mode("easy").relabel, 0.25);
   EXPECT_THROW(ExperimentConfig::from_json({{"relabel", 1.5}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"relabel", "half"}}), std::invalid_argument);
-  EXPECT_EQ(ExperimentConfig::from_json({{"frame_instructions", 4}}).frame_instructions, 4);
-  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).frame_instructions, 1);
+  EXPECT_EQ(ExperimentConfig::from_json({{"frame_instructions", 2}}).train.for_mode("easy").frame_instructions, 2);
   EXPECT_THROW(ExperimentConfig::from_json({{"frame_instructions", 0}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"frame_instructions", 2.5}}), std::invalid_argument);
-  EXPECT_EQ(cell_options(ExperimentConfig::from_json({{"frame_instructions", 4}}), "dagger", "ga", "easy", "run", 2,
-                         false).frame_instructions,
-            4);
-  EXPECT_EQ(cell_options(ExperimentConfig::from_json({{"relabel_draw", "object"}}), "bc", "ga", "medium", "run", 2,
-                         false).relabel_draw,
-            train::RelabelDraw::object);
-  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).relabel_draw, "instruction");
-  EXPECT_THROW(ExperimentConfig::from_json({{"relabel_draw", "slot"}}), std::invalid_argument);
-  EXPECT_TRUE(ExperimentConfig::from_json({{"previous_action", true}}).previous_action);
-  EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).previous_action);
-  EXPECT_THROW(ExperimentConfig::from_json({{"previous_action", 1}}), std::invalid_argument);
-  EXPECT_EQ(ExperimentConfig::from_json({{"lr_end", 4e-5}}).lr_end, 4e-5);
-  EXPECT_THROW(ExperimentConfig::from_json({{"lr_end", -1}}), std::invalid_argument);
-  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).actions, "greedy");
-  EXPECT_EQ(ExperimentConfig::from_json({{"actions", "sample"}}).actions, "sample");
+  EXPECT_THROW(ExperimentConfig::from_json({{"batch", 4294967304.0}}), std::invalid_argument);
+  EXPECT_THROW(ExperimentConfig::from_json({{"batch", 4294967304}}), std::invalid_argument) << "never wrapped to 8";
+  EXPECT_EQ(cell_options(ExperimentConfig::from_json({{"frame_instructions", 2}}), "dagger", "ga", "easy", "run", 2,
+                         false).train.frame_instructions,
+            2);
+  EXPECT_EQ(cell_options(ExperimentConfig::from_json({{"loss", "huber"}}), "bc", "ga", "easy", "run", 2, false).train.loss,
+            train::LossKind::huber);
+  // Settings removed for want of a measured gain are refused by name.
+  for (const char* removed : {"lr_end", "relabel_draw", "previous_action", "learner_actions", "momentum", "centered"}) {
+    try {
+      ExperimentConfig::from_json({{removed, 1}});
+      ADD_FAILURE() << removed << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(removed), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("no longer"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).actions, "sample");
+  EXPECT_EQ(ExperimentConfig::from_json({{"actions", "greedy"}}).actions, "greedy");
   EXPECT_THROW(ExperimentConfig::from_json({{"actions", "random"}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::from_json({{"actions", true}}), std::invalid_argument);
-  EXPECT_EQ(ExperimentConfig::from_json(nlohmann::json::object()).learner_actions, "greedy");
-  EXPECT_EQ(ExperimentConfig::from_json({{"learner_actions", "sample"}}).learner_actions, "sample");
-  EXPECT_THROW(ExperimentConfig::from_json({{"learner_actions", "argmax"}}), std::invalid_argument);
-  EXPECT_THROW(ExperimentConfig::from_json({{"learner_actions", 1}}), std::invalid_argument);
   EXPECT_THROW(ExperimentConfig::load("/nonexistent/x.json"), std::runtime_error);
 
   // Each mode its own oracle and mirror; one value where all modes agree.
@@ -301,15 +302,17 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   ExperimentConfig m = ExperimentConfig::from_json(by_mode);
   EXPECT_EQ(m.oracle.for_mode("easy"), "direct");
   EXPECT_EQ(m.oracle.for_mode("hard"), "scan");
-  EXPECT_TRUE(m.mirror.for_mode("easy"));
-  EXPECT_FALSE(m.mirror.for_mode("hard"));
+  EXPECT_TRUE(m.train.for_mode("easy").mirror);
+  EXPECT_FALSE(m.train.for_mode("hard").mirror);
   EXPECT_EQ(m.to_json()["oracle"], by_mode["oracle"]);
   EXPECT_EQ(m.to_json()["mirror"], by_mode["mirror"]);
   EXPECT_EQ(ExperimentConfig::from_json(m.to_json()).to_json(), m.to_json());
   m.modes = {"easy"};
   EXPECT_EQ(m.to_json()["oracle"], "direct");
   EXPECT_EQ(m.to_json()["mirror"], true);
-  EXPECT_EQ(ExperimentConfig::from_json({{"oracle", "scan"}}).oracle.for_mode("easy"), "scan");
+  EXPECT_EQ(ExperimentConfig::from_json({{"oracle", "scan"}, {"mirror", false}}).oracle.for_mode("easy"), "scan");
+  EXPECT_THROW(ExperimentConfig::from_json({{"oracle", "scan"}}), std::invalid_argument)
+      << "mirroring is on by default, and the scan oracle's labels are not mirror-symmetric";
   nlohmann::json bad = by_mode;
   bad["oracle"] = {{"easy", "direct"}};  // hard names no variant
   EXPECT_THROW(ExperimentConfig::from_json(bad), std::invalid_argument);
@@ -327,12 +330,12 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   nlohmann::json repeats = by_mode;
   repeats["drop_repeats"] = {{"easy", true}, {"hard", false}};
   const ExperimentConfig r = ExperimentConfig::from_json(repeats);
-  EXPECT_TRUE(r.drop_repeats.for_mode("easy"));
-  EXPECT_FALSE(r.drop_repeats.for_mode("hard"));
+  EXPECT_TRUE(r.train.for_mode("easy").drop_repeats);
+  EXPECT_FALSE(r.train.for_mode("hard").drop_repeats);
   EXPECT_EQ(r.to_json()["drop_repeats"], repeats["drop_repeats"]);
   EXPECT_EQ(ExperimentConfig::from_json(r.to_json()).to_json(), r.to_json());
-  EXPECT_FALSE(ExperimentConfig::from_json(nlohmann::json::object()).drop_repeats.for_mode("easy"));
-  EXPECT_TRUE(ExperimentConfig::from_json({{"drop_repeats", true}}).drop_repeats.for_mode("easy"));
+  EXPECT_TRUE(ExperimentConfig::from_json(nlohmann::json::object()).train.for_mode("easy").drop_repeats);
+  EXPECT_FALSE(ExperimentConfig::from_json({{"drop_repeats", false}}).train.for_mode("easy").drop_repeats);
   repeats["drop_repeats"] = {{"easy", true}};  // hard names no value
   EXPECT_THROW(ExperimentConfig::from_json(repeats), std::invalid_argument);
   repeats["drop_repeats"] = {{"easy", true}, {"hard", 0}};
@@ -351,17 +354,17 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   // epochs too: e.g. medium with four times the episodes at fewer epochs.
   episodes["epochs"] = {{"easy", 15}, {"hard", 4}};
   const ExperimentConfig ep = ExperimentConfig::from_json(episodes);
-  EXPECT_EQ(ep.epochs.for_mode("easy"), 15);
-  EXPECT_EQ(ep.epochs.for_mode("hard"), 4);
+  EXPECT_EQ(ep.train.for_mode("easy").epochs, 15);
+  EXPECT_EQ(ep.train.for_mode("hard").epochs, 4);
   EXPECT_EQ(ep.to_json()["epochs"], episodes["epochs"]);
-  EXPECT_EQ(cell_options(ep, "dagger", "ga", "hard", "run", 1, false).epochs, 4);
-  EXPECT_EQ(ExperimentConfig::from_json({{"epochs", 3}}).epochs.for_mode("hard"), 3);
+  EXPECT_EQ(cell_options(ep, "dagger", "ga", "hard", "run", 1, false).train.epochs, 4);
+  EXPECT_EQ(ExperimentConfig::from_json({{"epochs", 3}}).train.for_mode("hard").epochs, 3);
   episodes["epochs"] = {{"easy", 15}, {"hard", -1}};
   try {  // the error names the mode whose value is wrong
     ExperimentConfig::from_json(episodes);
     ADD_FAILURE() << "epochs -1 for hard was accepted";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("epochs must not be negative, not -1 (hard)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("epochs must be in [0, 100000], got -1 (hard)"), std::string::npos) << e.what();
   }
   episodes["epochs"] = {{"easy", 15}};
   EXPECT_THROW(ExperimentConfig::from_json(episodes), std::invalid_argument);
@@ -409,11 +412,11 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   const train::DaggerOptions easy = cell_options(r, "dagger", "ga", "easy", "run", 2, false);
   const train::DaggerOptions hard = cell_options(r, "dagger", "ga", "hard", "run", 2, false);
   EXPECT_EQ(easy.oracle, "direct");
-  EXPECT_TRUE(easy.mirror);
-  EXPECT_TRUE(easy.drop_repeats);
+  EXPECT_TRUE(easy.train.mirror);
+  EXPECT_TRUE(easy.train.drop_repeats);
   EXPECT_EQ(hard.oracle, "scan");
-  EXPECT_FALSE(hard.mirror);
-  EXPECT_FALSE(hard.drop_repeats);
+  EXPECT_FALSE(hard.train.mirror);
+  EXPECT_FALSE(hard.train.drop_repeats);
   EXPECT_EQ(hard.mode, Mode::Hard);
   EXPECT_EQ(hard.algo, train::ImitationAlgo::dagger);
   ExperimentConfig c = ExperimentConfig::from_json({{"env", {{"width", 75}, {"height", 42}}}, {"rounds", 2}});
@@ -442,7 +445,7 @@ std::tuple<int, std::string, std::string> run_command(const fs::path& dir, const
 const nlohmann::json kTinyPreset = {{"name", "tiny"},          {"modes", {"easy"}}, {"rounds", 2},
                                     {"episodes_per_round", 6}, {"epochs", 1},       {"eval_episodes", 5},
                                     {"curve_eval_episodes", 3}, {"seed", 4},        {"batch", 8},
-                                    {"env", {{"width", 64}, {"height", 48}}}};
+                                    {"actions", "greedy"},      {"env", {{"width", 64}, {"height", 48}}}};
 
 // A fresh folder holding tiny.json.
 fs::path tiny_folder(const std::string& name) {
@@ -469,6 +472,31 @@ size_t count_of(const std::string& text, const std::string& part) {
   for (size_t p = 0; (p = text.find(part, p)) != std::string::npos; p += part.size()) ++n;
   return n;
 }
+
+// The full table's recorded cells (docs/tables/full, written before the records carried a
+// schema) are found by the preset as it is now: nothing is trained or evaluated again.
+TEST(TableRecordsTest, TheFullTablesRecordedCellsAreStillFound) {
+  const fs::path dir = tiny_folder("recorded");
+  const fs::path out = dir / "full";
+  fs::copy(fs::path(RAYGATE_SOURCE_DIR) / "docs/tables/full", out, fs::copy_options::recursive);
+  auto [code, table, err] = run_command(dir, "full",
+                                        std::string(RAYGATE_BINARY) + " table --config " + RAYGATE_SOURCE_DIR +
+                                            "/data/experiments/full.json --out " + out.string() + " --finished-only");
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_EQ(count_of(err, kFinishedEarlier), 12u) << err;
+  EXPECT_EQ(err.find(kLeftOut), std::string::npos) << err;
+  EXPECT_EQ(count_of(err, "oracle ("), 3u) << err;
+  EXPECT_EQ(table_body(slurp(out / "accuracy.md")),
+            table_body(slurp(fs::path(RAYGATE_SOURCE_DIR) / "docs/tables/full/accuracy.md")))
+      << "the same table from the same cells";
+  for (const char* mode : {"easy", "medium", "hard"}) {
+    const std::string file = std::string("oracle-") + mode + ".json";
+    EXPECT_EQ(slurp(out / file), slurp(fs::path(RAYGATE_SOURCE_DIR) / "docs/tables/full" / file))
+        << file << ": the oracle's row was found, not evaluated again";
+  }
+  fs::remove_all(dir);
+}
+
 
 // The whole grid at a tiny size through the command line: every file written, the table
 // printed, and a rerun that recomputes nothing.

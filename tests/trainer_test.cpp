@@ -25,8 +25,10 @@
 #include "train/hdf5_handle.hpp"
 #include "train/learned_policy.hpp"
 #include "train/model_state.hpp"
+#include "train/nn/gemm.hpp"
 #include "train/predict.hpp"
 #include "train/trainer.hpp"
+#include "tests/earlier_settings.hpp"
 
 namespace raygate::train {
 namespace {
@@ -52,15 +54,16 @@ class TrainerTest : public ScratchTest {
 
   TrainOptions options(const std::string& data, const std::string& out) const {
     TrainOptions o;
+    o.config = test::earlier_train_settings();
     o.data = {data};
     o.out = out;
-    o.epochs = 2;
-    o.batch = 8;
+    o.config.epochs = 2;
+    o.config.batch = 8;
     // One thread: ctest runs suites side by side, and OpenMP's spinning workers slow to a
     // crawl on an oversubscribed machine. The determinism and resume tests use two.
     o.threads = 1;
-    o.lr = 3e-4;
-    o.val_fraction = 0.2;
+    o.config.lr = 3e-4;
+    o.config.val_fraction = 0.2;
     o.seed = 3;
     o.progress = false;
     return o;
@@ -105,7 +108,10 @@ TEST_F(TrainerTest, BatchesCarryFramesLabelsAndTokensOfEachState) {
   EXPECT_EQ(data.num_states(), 30u);
   EXPECT_EQ(data.height(), kH);
   std::vector<StateRef> order = shuffled(data.all_states(), 7, 0);
-  BatchStream stream(data, order, 4, /*prefetch=*/true);
+  BatchPlan plan;
+  plan.states = order;
+  plan.batch_size = 4;
+  BatchStream stream(data, std::move(plan));
   EXPECT_EQ(stream.num_batches(), 8u);  // 30 / 4, the last one smaller
   Batch b;
   size_t seen = 0, starts = 0;
@@ -121,11 +127,7 @@ TEST_F(TrainerTest, BatchesCarryFramesLabelsAndTokensOfEachState) {
         ASSERT_FLOAT_EQ(b.images[i * frame.size() + k], frame[k] / 255.0f);
       EXPECT_EQ(b.labels[i], data.step(ref).oracle_action);
       EXPECT_EQ(b.tokens[i], data.episode(ref).tokens);
-      // The action taken just before, in the same episode; 3 at its first state.
-      const auto& st = data.step(ref);
-      const int before = st.step == 0 ? 3 : data.shards()[ref.shard].steps()[ref.row - 1].action;
-      EXPECT_EQ(b.previous[i], before);
-      starts += st.step == 0;
+      starts += data.step(ref).step == 0;
     }
     seen += b.size;
   }
@@ -178,7 +180,7 @@ TEST_F(TrainerTest, LossGoesDownAndValidationAccuracyRises) {
   for (ModelKind kind : {ModelKind::gated_attention, ModelKind::concat}) {
     TrainOptions o = options(d, path("c.h5"));
     o.model = kind;
-    o.epochs = 4;
+    o.config.epochs = 4;
     const TrainResult r = train(o);
     ASSERT_EQ(r.epochs.size(), 4u);
     EXPECT_LT(r.epochs.back().train_loss, 0.5 * r.epochs.front().train_loss) << model_kind_name(kind);
@@ -210,16 +212,16 @@ TEST_F(TrainerTest, ResumeEqualsAnUninterruptedRun) {
   const std::string d = dataset("d");
   TrainOptions o = options(d, path("whole.h5"));
   o.threads = 2;
-  o.epochs = 3;
+  o.config.epochs = 3;
   const TrainResult whole = train(o);
   // The same run stopped after 1 epoch, then resumed twice (1 -> 2 -> 3).
   o.out = path("part.h5");
-  o.epochs = 1;
+  o.config.epochs = 1;
   train(o);
   o.resume = path("part.h5");
-  o.epochs = 2;
+  o.config.epochs = 2;
   train(o);
-  o.epochs = 3;
+  o.config.epochs = 3;
   const TrainResult resumed = train(o);
   expect_same_tensors(load_checkpoint(path("whole.h5")), load_checkpoint(path("part.h5")));
   ASSERT_EQ(resumed.epochs.size(), 3u);
@@ -239,56 +241,59 @@ TEST_F(TrainerTest, ResumeEqualsAnUninterruptedRun) {
   EXPECT_TRUE(contains(error_of([&] { train(o); }), "cannot resume on other data")) << error_of([&] { train(o); });
 }
 
-// --lr-end: the rate falls linearly over the epochs, ends at lr_end, and a run stopped
-// part-way resumes to the uninterrupted run's weights.
-TEST_F(TrainerTest, LrEndFallsLinearlyAndResumesExactly) {
-  const std::string d = dataset("d");
-  TrainOptions o = options(d, path("whole.h5"));
-  o.epochs = 3;
-  o.lr = 3e-4;
-  o.lr_end = 1e-4;
-  EXPECT_DOUBLE_EQ(epoch_lr(o, 0), 3e-4);
-  EXPECT_DOUBLE_EQ(epoch_lr(o, 1), 2e-4);
-  EXPECT_DOUBLE_EQ(epoch_lr(o, 2), 1e-4);
-  train(o);
-  const Checkpoint whole = load_checkpoint(path("whole.h5"));
-  EXPECT_DOUBLE_EQ(nlohmann::json::parse(whole.optimizer_json).at("lr").get<double>(), 1e-4);
-
-  // Stopped in its second epoch (the checkpoint holds epoch 1), then resumed.
-  o.out = path("part.h5");
-  o.on_batch = [](int epoch, size_t, double, Model&) {
-    if (epoch == 2) throw std::runtime_error("stop");
-  };
-  EXPECT_THROW(train(o), std::runtime_error);
-  EXPECT_EQ(load_checkpoint(path("part.h5")).epoch, 1);
-  o.on_batch = nullptr;
-  o.resume = path("part.h5");
-  train(o);
-  expect_same_tensors(whole, load_checkpoint(path("part.h5")));
-
-  // A constant rate is another run; resuming across the change is refused.
-  o.resume.clear();
-  o.lr_end = 0;
-  EXPECT_DOUBLE_EQ(epoch_lr(o, 2), 3e-4);
-  o.out = path("constant.h5");
-  train(o);
-  EXPECT_NE(whole.parameters[0].values, load_checkpoint(path("constant.h5")).parameters[0].values);
-  o.resume = path("part.h5");
-  EXPECT_NE(error_of([&] { train(o); }).find("--lr-end"), std::string::npos);
-  o.lr_end = -1;
-  EXPECT_THROW(o.validate(), std::invalid_argument);
+// A checkpoint of the code before the record schema (tests/fixtures/v1-run's round 1: one
+// epoch, a version-1 train_config naming the settings since removed at their neutral values)
+// resumes: its settings read as today's defaults, and its second epoch reaches what an
+// uninterrupted two-epoch run of this code reaches. Bit for bit where the fixture's kernel is
+// this machine's (an AVX-512 build on Eigen, one thread); elsewhere float rounding apart.
+TEST_F(TrainerTest, ACheckpointOfTheEarlierSchemaResumes) {
+  fs::copy(fs::path(RAYGATE_SOURCE_DIR) / "tests/fixtures/v1-run", dir_ / "run", fs::copy_options::recursive);
+  const std::string earlier = path("run/round-1.h5");
+  const TrainOptions then = TrainOptions::from_json(load_checkpoint_header(earlier).train_config_json);
+  TrainConfig expected;
+  expected.epochs = 1;
+  EXPECT_EQ(then.config, expected) << then.config.to_json().dump();
+  EXPECT_EQ(then.seed, 3u);
+  TrainOptions o;
+  o.data = {path("run/data")};
+  o.resume = earlier;
+  o.out = path("resumed.h5");
+  o.config = then.config;
+  o.config.epochs = 2;
+  o.seed = then.seed;
+  o.threads = 1;
+  o.progress = false;
+  EXPECT_EQ(train(o).epochs_done, 2);
+  TrainOptions whole = o;
+  whole.resume.clear();
+  whole.out = path("whole.h5");
+  train(whole);
+  const Checkpoint a = load_checkpoint(o.out), b = load_checkpoint(whole.out);
+  ASSERT_EQ(a.parameters.size(), b.parameters.size());
+  double worst = 0;
+  for (size_t i = 0; i < a.parameters.size(); ++i)
+    for (size_t k = 0; k < a.parameters[i].values.size(); ++k)
+      worst = std::max(worst, std::fabs(double(a.parameters[i].values[k]) - b.parameters[i].values[k]));
+  const nlohmann::json trained = nlohmann::json::parse(load_checkpoint_header(earlier).trainer_state_json);
+#if defined(__AVX512F__)
+  const bool same_kernel = trained.at("gemm") == nn::gemm_backend_name(nn::gemm_backend());
+#else
+  const bool same_kernel = false;
+#endif
+  if (same_kernel) EXPECT_EQ(worst, 0.0) << "the fixture's kernel: the same bits";
+  EXPECT_LT(worst, 1e-3) << "float rounding apart, the same run";
 }
 
 TEST_F(TrainerTest, ZeroEpochsWritesTheInitialisedCheckpoint) {
   const std::string d = dataset("d");
   TrainOptions o = options(d, path("zero.h5"));
-  o.epochs = 0;
+  o.config.epochs = 0;
   const TrainResult r = train(o);
   EXPECT_TRUE(r.epochs.empty());
   const Checkpoint c = load_checkpoint(path("zero.h5"));
   EXPECT_EQ(c.epoch, 0);
   // The same weights as the first checkpoint of a real run with that seed...
-  o.epochs = 1;
+  o.config.epochs = 1;
   o.out = path("one.h5");
   int calls = 0;
   Checkpoint before;
@@ -305,9 +310,9 @@ TEST_F(TrainerTest, ZeroEpochsWritesTheInitialisedCheckpoint) {
 TEST_F(TrainerTest, ABatchLargerThanTheDataTakesAllOfIt) {
   const std::string d = dataset("d", 1, 3, 4);
   TrainOptions o = options(d, path("c.h5"));
-  o.val_fraction = 0;
-  o.batch = 1000;
-  o.epochs = 2;
+  o.config.val_fraction = 0;
+  o.config.batch = 1000;
+  o.config.epochs = 2;
   std::vector<size_t> batches;
   o.on_batch = [&](int, size_t b, double, Model& m) {
     batches.push_back(b);
@@ -322,7 +327,7 @@ TEST_F(TrainerTest, ABatchLargerThanTheDataTakesAllOfIt) {
 TEST_F(TrainerTest, ANaNLossStopsAndKeepsTheLastGoodCheckpoint) {
   const std::string d = dataset("d");
   TrainOptions o = options(d, path("c.h5"));
-  o.epochs = 3;
+  o.config.epochs = 3;
   o.on_batch = [](int epoch, size_t batch, double, Model& m) {
     if (epoch == 2 && batch == 1) m.parameter("policy.bias").value[0] = std::numeric_limits<float>::quiet_NaN();
   };
@@ -339,8 +344,8 @@ TEST_F(TrainerTest, ANaNLossStopsAndKeepsTheLastGoodCheckpoint) {
 TEST_F(TrainerTest, AHugeLearningRateDivergesWithAClearError) {
   const std::string d = dataset("d");
   TrainOptions o = options(d, path("c.h5"));
-  o.lr = 1e30;
-  o.epochs = 3;
+  o.config.lr = 1e30;
+  o.config.epochs = 3;
   const std::string msg = error_of([&] { train(o); });
   EXPECT_TRUE(contains(msg, "training diverged")) << msg;
   EXPECT_TRUE(std::isfinite(load_checkpoint(path("c.h5")).parameters[0].values[0]));
@@ -349,10 +354,10 @@ TEST_F(TrainerTest, AHugeLearningRateDivergesWithAClearError) {
 TEST_F(TrainerTest, BadOptionsAreOneLineErrors) {
   const std::string d = dataset("d");
   TrainOptions o = options(d, path("c.h5"));
-  o.lr = std::nan("");
+  o.config.lr = std::nan("");
   EXPECT_EQ(error_of([&] { train(o); }), "--lr must be a positive number");
   o = options(d, path("c.h5"));
-  o.val_fraction = 1;
+  o.config.val_fraction = 1;
   EXPECT_EQ(error_of([&] { train(o); }), "--val-fraction must be in [0, 1)");
   o = options(path("nowhere"), path("c.h5"));
   EXPECT_TRUE(contains(error_of([&] { train(o); }), path("nowhere"))) << error_of([&] { train(o); });
@@ -365,13 +370,13 @@ TEST_F(TrainerTest, WarmStartBeginsFromTheCheckpointsWeights) {
   const Checkpoint round1 = load_checkpoint(path("round1.h5"));
   TrainOptions w = options(d, path("round2.h5"));
   w.warm_start = path("round1.h5");
-  w.epochs = 0;
+  w.config.epochs = 0;
   train(w);
   const Checkpoint start = load_checkpoint(path("round2.h5"));
   EXPECT_EQ(start.epoch, 0);
   expect_same_tensors(round1, start);
   w.data = {dataset("bigger", 2, 6, 6, kH, kW, 50)};  // a later round sees more data
-  w.epochs = 1;
+  w.config.epochs = 1;
   EXPECT_NO_THROW(train(w));
 }
 
@@ -422,13 +427,11 @@ TEST_F(TrainerTest, CheckpointNamesAndShapesAreTorchsStateDict) {
 TEST_F(TrainerTest, TrainingCheckpointsHoldOptimizerStateUnderTheSameNames) {
   const std::string d = dataset("d");
   TrainOptions o = options(d, path("c.h5"));
-  o.epochs = 1;
-  o.momentum = 0.5;
-  o.centered = true;
+  o.config.epochs = 1;
   train(o);
   h5::File f = h5::File::open_read(path("c.h5"));
-  EXPECT_EQ(f.group_names("optimizer"), (std::vector<std::string>{"grad_avg", "momentum_buffer", "square_avg"}));
-  for (const std::string kind : {"grad_avg", "momentum_buffer", "square_avg"}) {
+  EXPECT_EQ(f.group_names("optimizer"), (std::vector<std::string>{"square_avg"}));
+  for (const std::string kind : {"square_avg"}) {
     EXPECT_EQ(f.shape_of("optimizer/" + kind + "/conv1.weight"), f.shape_of("conv1.weight"));
     EXPECT_EQ(f.shape_of("optimizer/" + kind + "/policy.bias"), f.shape_of("policy.bias"));
   }
@@ -442,7 +445,7 @@ TEST_F(TrainerTest, TrainingCheckpointsHoldOptimizerStateUnderTheSameNames) {
 TEST_F(TrainerTest, WrongModelOrImageSizeIsAClearError) {
   const std::string d = dataset("d");
   TrainOptions o = options(d, path("ga.h5"));
-  o.epochs = 0;
+  o.config.epochs = 0;
   train(o);
   ModelConfig mc;
   mc.kind = ModelKind::concat;
@@ -469,7 +472,7 @@ TEST_F(TrainerTest, PredictWritesEveryStateInDatasetOrder) {
   for (ModelKind kind : {ModelKind::gated_attention, ModelKind::concat}) {
     TrainOptions o = options(d, path("c.h5"));
     o.model = kind;
-    o.epochs = 1;
+    o.config.epochs = 1;
     train(o);
     PredictOptions p{path("c.h5"), {d}, path("p.h5"), 7, 1, false};
     const PredictResult r = predict(p);
@@ -494,7 +497,11 @@ TEST_F(TrainerTest, PredictWritesEveryStateInDatasetOrder) {
     // One state against the model run on its own.
     TrainingData data({d});
     auto model = load_model(path("c.h5"));
-    BatchStream one(data, {StateRef{1, 4}}, 1, false);
+    BatchPlan plan;
+    plan.states = {StateRef{1, 4}};
+    plan.batch_size = 1;
+    plan.prefetch = false;
+    BatchStream one(data, std::move(plan));
     Batch b;
     ASSERT_TRUE(one.next(b));
     model->forward(b.images.data(), b.tokens, b.layout);
@@ -508,8 +515,8 @@ TEST_F(TrainerTest, PredictWritesEveryStateInDatasetOrder) {
 TEST_F(TrainerTest, LearnedPolicyActsAsTheArgmaxOfTheNetwork) {
   const std::string d = dataset("d", 1, 4, 5);
   TrainOptions o = options(d, path("c.h5"));
-  o.epochs = 3;
-  o.val_fraction = 0;
+  o.config.epochs = 3;
+  o.config.val_fraction = 0;
   train(o);
   TrainingData data({d});
   const auto& shard = data.shards()[0];
@@ -551,40 +558,6 @@ TEST_F(TrainerTest, LearnedPolicyActsAsTheArgmaxOfTheNetwork) {
   std::vector<Action> chunked;
   small.act(obs, chunked);
   EXPECT_EQ(chunked, actions);
-}
-
-// A network whose fc reads only the previous action, wired so that it repeats it: the
-// learned policy must hand each episode's last action (the world's) to the network.
-TEST_F(TrainerTest, LearnedPolicyPassesEachEpisodesLastAction) {
-  ModelConfig c;
-  c.height = kH, c.width = kW, c.fc = 3, c.previous_action = true;
-  c.vocabulary = static_cast<int>(model_vocabulary().size());
-  auto model = std::make_unique<Model>(c, 1);
-  auto& fc = model->parameter("fc.weight");
-  const int columns = fc.shape[1], first = columns - kPreviousActionInputs;
-  std::fill(fc.value.begin(), fc.value.end(), 0.0f);
-  std::fill(model->parameter("fc.bias").value.begin(), model->parameter("fc.bias").value.end(), 0.0f);
-  auto& policy_w = model->parameter("policy.weight");
-  std::fill(policy_w.value.begin(), policy_w.value.end(), 0.0f);
-  std::fill(model->parameter("policy.bias").value.begin(), model->parameter("policy.bias").value.end(), 0.0f);
-  for (int k = 0; k < 3; ++k) {
-    fc.value[static_cast<size_t>(k) * columns + first + k] = 1.0f;  // hidden k = [previous == k]
-    policy_w.value[static_cast<size_t>(k) * 3 + k] = 1.0f;           // logit k = hidden k
-  }
-  LearnedPolicy policy(std::move(model), 1);
-  std::vector<uint8_t> frame(static_cast<size_t>(kH) * kW * 3, 100);
-  Episode e;
-  std::vector<AgentState> states(4);
-  const int last[4] = {1, 2, 0, -1};
-  std::vector<Observation> obs;
-  for (int i = 0; i < 4; ++i) {
-    states[i].last_action = last[i];
-    obs.push_back(Observation{&e, &states[i], frame.data()});
-  }
-  std::vector<Action> actions;
-  policy.act(obs, actions);
-  EXPECT_EQ(actions, (std::vector<Action>{Action::TurnRight, Action::Forward, Action::TurnLeft,
-                                          Action::TurnLeft /* none: all logits 0, the first wins */}));
 }
 
 TEST(LearnedPolicyTest, DrawFollowsTheCumulativeProbabilities) {
@@ -725,9 +698,9 @@ TEST_F(TrainerTest, PyTorchLoadsTheCheckpointAndAgrees) {
   if (std::system("/usr/bin/python3 -c 'import torch, h5py' >/dev/null 2>&1") != 0)
     GTEST_SKIP() << "/usr/bin/python3 has no torch";
   const std::string d = dataset("d", 2, 2, 4);
-  // The third reads the previous action too: fc.weight has 4 more columns.
-  const std::vector<std::pair<std::string, std::string>> models = {
-      {"ga", "--model ga"}, {"concat", "--model concat"}, {"ga-previous", "--model ga --previous-action"}};
+  // The paper's recipe: the synthetic frames are no scenes the relabelling could replay.
+  const std::vector<std::pair<std::string, std::string>> models = {{"ga", "--model ga --recipe paper"},
+                                                                   {"concat", "--model concat --recipe paper"}};
   for (const auto& [name, flags] : models) {
     const std::string ck = path(name + ".h5"), preds = path(name + "-p.h5");
     CommandRun r = run("train --data " + d + " " + flags + " --epochs 1 --batch 4 --threads 1 --quiet --out " + ck,

@@ -134,16 +134,6 @@ std::vector<uint8_t> mirror_plan(size_t count, uint64_t seed, int epoch) {
   return plan;
 }
 
-int previous_action_at(const dataset::ShardReader& shard, uint32_t row) {
-  const dataset::StepRecord& step = shard.steps().at(row);
-  if (step.step == 0) return previous_action_index(-1);
-  const dataset::StepRecord& before = shard.steps().at(row - 1);
-  if (before.episode != step.episode || before.action > 2)
-    throw dataset::DatasetError(shard.path() + ": step " + std::to_string(row) +
-                                " does not follow its episode's previous step");
-  return before.action;
-}
-
 void mirror_frame(uint8_t* hwc, int height, int width) {
   for (int y = 0; y < height; ++y) {
     uint8_t* row = hwc + static_cast<size_t>(y) * width * 3;
@@ -170,20 +160,18 @@ void frame_to_float(const uint8_t* hwc, size_t n, float* out) {
   for (size_t i = 0; i < n; ++i) out[i] = hwc[i] * scale;
 }
 
-BatchStream::BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch,
-                         FrameLayout layout, std::vector<uint8_t> mirrored, const Relabels* relabels,
-                         std::vector<uint32_t> relabel_choice, int extra, std::vector<uint32_t> extra_choice)
+BatchStream::BatchStream(const TrainingData& data, BatchPlan plan)
     : data_(data),
-      states_(std::move(states)),
-      mirrored_(std::move(mirrored)),
-      relabels_(relabels),
-      relabel_choice_(std::move(relabel_choice)),
-      extra_(extra),
-      extra_choice_(std::move(extra_choice)),
-      batch_size_(batch_size),
-      layout_(layout),
-      prefetch_(prefetch) {
-  if (batch_size <= 0) throw std::invalid_argument("batch size must be positive");
+      states_(std::move(plan.states)),
+      mirrored_(std::move(plan.mirrored)),
+      relabels_(plan.relabels),
+      relabel_choice_(std::move(plan.relabel_choice)),
+      extra_(plan.extra),
+      extra_choice_(std::move(plan.extra_choice)),
+      batch_size_(plan.batch_size),
+      layout_(plan.layout),
+      prefetch_(plan.prefetch) {
+  if (batch_size_ <= 0) throw std::invalid_argument("batch size must be positive");
   if (!mirrored_.empty() && mirrored_.size() != states_.size())
     throw std::invalid_argument("mirror flags: " + std::to_string(mirrored_.size()) + " for " +
                                 std::to_string(states_.size()) + " states");
@@ -223,7 +211,6 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
   b.images.resize(static_cast<size_t>(b.frames) * 3 * h * w);
   b.tokens.clear();
   b.labels.clear();
-  b.previous.clear();
   b.states.clear();
   b.frame_of.clear();
   std::vector<uint8_t> frame(frame_bytes);
@@ -241,12 +228,10 @@ void BatchStream::fill(size_t batch_index, Batch& b) const {
     if (step.oracle_action > 2)
       throw dataset::DatasetError(shard.path() + ": step " + std::to_string(ref.row) + " has oracle action " +
                                   std::to_string(step.oracle_action));
-    const int previous = previous_action_at(shard, ref.row);
     // One sample per choice shown with this frame: the plan's, then any extra ones.
     auto add = [&](const std::vector<int>& tokens, int label) {
       b.tokens.push_back(tokens);
       b.labels.push_back(mirrored ? mirror_label(label) : label);
-      b.previous.push_back(mirrored ? mirror_label(previous) : previous);
       b.states.push_back(ref);
       if (extra_ > 0) b.frame_of.push_back(i);
     };

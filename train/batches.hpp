@@ -77,11 +77,6 @@ std::vector<uint8_t> mirror_plan(size_t count, uint64_t seed, int epoch);
 // frame of a state is labelled with the other turn. In place on one uint8 HWC frame.
 void mirror_frame(uint8_t* hwc, int height, int width);
 inline int mirror_label(int action) { return action == 0 ? 1 : action == 1 ? 0 : action; }
-// The previous_action_index of a shard's row: the action of the row before in the same
-// episode (an episode's states are consecutive rows), 3 at its first state. Throws
-// DatasetError when the row before is not that episode's.
-int previous_action_at(const dataset::ShardReader& shard, uint32_t row);
-
 // One minibatch, ready for the networks.
 struct Batch {
   int size = 0;                            // samples
@@ -94,9 +89,6 @@ struct Batch {
   std::vector<int> frame_of;
   std::vector<std::vector<int>> tokens;    // [size][words]: the episode's instruction
   std::vector<int> labels;                 // [size]: the oracle's action (0 left, 1 right, 2 forward)
-  // [size]: the action taken before the state (previous_action_index: 3 at an episode's
-  // start), mirrored with the frame; read by networks with the previous-action input.
-  std::vector<int> previous;
   std::vector<StateRef> states;            // [size]: where each sample came from
 };
 
@@ -105,6 +97,27 @@ void frame_to_chw(const uint8_t* hwc, int height, int width, float* chw);
 // uint8 HWC -> float HWC / 255 (n = height * width * 3 values).
 void frame_to_float(const uint8_t* hwc, size_t n, float* out);
 
+// What a BatchStream reads, and how each state is shown.
+struct BatchPlan {
+  std::vector<StateRef> states;  // in the order read
+  int batch_size = 32;           // frames per batch (the last may be smaller)
+  bool prefetch = true;          // a background thread prepares the next batch
+  FrameLayout layout = FrameLayout::hwc;
+  // Empty, or one entry per state: 1 shows that state mirrored (frame flipped left-right,
+  // turn labels swapped; see mirror_frame).
+  std::vector<uint8_t> mirrored;
+  // When given, with one choice per state (relabel_plan): state i is shown with the
+  // instruction and label of its choice relabel_choice[i] (0: the recorded ones).
+  const Relabels* relabels = nullptr;
+  std::vector<uint32_t> relabel_choice;
+  // > 0 (with relabels): each state's frame is shown with up to `extra` more choices,
+  // extra_choice[i * extra + k] (kNoChoice: none), as further samples of the same frame
+  // (Batch::frame_of): a batch then holds batch_size frames and up to (1 + extra) times as
+  // many samples.
+  int extra = 0;
+  std::vector<uint32_t> extra_choice;
+};
+
 // Reads `states` in the given order as batches of `batch_size` (the last may be smaller),
 // frames converted to floats / 255 in `layout`. The networks take hwc directly (their
 // convolutions run channels-last), which saves a transpose; chw is PyTorch's layout.
@@ -112,18 +125,7 @@ void frame_to_float(const uint8_t* hwc, size_t n, float* out);
 // thread-safe, so other readers of the same shards may run meanwhile).
 class BatchStream {
  public:
-  // `mirrored`, when not empty, has one entry per state: 1 shows that state mirrored
-  // (frame flipped left-right, turn labels swapped; see mirror_frame). `relabels`, when
-  // given, comes with one choice per state (relabel_plan): state i is shown with the
-  // instruction and label of its choice relabel_choice[i] (0: the recorded ones).
-  // `extra` > 0 (with relabels) shows each state's frame with up to `extra` more choices,
-  // extra_choice[i * extra + k] (kNoChoice: none), as further samples of the same frame
-  // (Batch::frame_of): a batch then holds batch_size frames and up to (1 + extra) times
-  // as many samples.
-  BatchStream(const TrainingData& data, std::vector<StateRef> states, int batch_size, bool prefetch = true,
-              FrameLayout layout = FrameLayout::hwc, std::vector<uint8_t> mirrored = {},
-              const Relabels* relabels = nullptr, std::vector<uint32_t> relabel_choice = {}, int extra = 0,
-              std::vector<uint32_t> extra_choice = {});
+  BatchStream(const TrainingData& data, BatchPlan plan);
   ~BatchStream();
   BatchStream(const BatchStream&) = delete;
   BatchStream& operator=(const BatchStream&) = delete;

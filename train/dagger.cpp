@@ -28,7 +28,6 @@ using nlohmann::json;
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr int kStateFormat = 1;
 
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
@@ -62,7 +61,7 @@ json curve_json(const std::vector<RoundRecord>& rounds) {
 void write_state(const DaggerOptions& o, const std::vector<RoundRecord>& rounds, bool finished) {
   json records = json::array();
   for (const RoundRecord& r : rounds) records.push_back(to_json(r));
-  json state = {{"format", kStateFormat}, {"options", o.to_json()}, {"rounds", records}, {"finished", finished}};
+  json state = {{"schema", kRecordSchema}, {"options", o.to_json()}, {"rounds", records}, {"finished", finished}};
   // curve.json first: once state.json lists a round, the curve has it too.
   dataset::write_file_atomically(fs::path(o.out_dir) / "curve.json", curve_json(rounds).dump(2) + "\n");
   dataset::write_file_atomically(state_path(o.out_dir), state.dump(2) + "\n");
@@ -79,8 +78,12 @@ std::string copy_bc_first_round(const DaggerOptions& o, const std::string& shard
   bc.algo = ImitationAlgo::bc;
   std::ifstream in(state_path(from.string()));
   const json state = json::parse(in, nullptr, false);
-  if (state.is_discarded() || state.value("options", json()) != bc.to_json())
-    return "its options are not these with algo bc";
+  if (state.is_discarded() || !state.contains("options")) return "its state file is unreadable";
+  try {
+    if (migrate_options_record(state.at("options")) != bc.to_json()) return "its options are not these with algo bc";
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
   const json rounds = state.value("rounds", json::array());
   const fs::path bc_shard = from / "data" / fs::path(shard).filename();
   const fs::path bc_checkpoint = round_checkpoint(from.string(), 1);
@@ -129,38 +132,35 @@ void DaggerOptions::validate() const {
   require(rounds >= 1, "--rounds must be at least 1, got " + std::to_string(rounds));
   require(episodes_per_round >= 1 && static_cast<uint64_t>(episodes_per_round) <= kMaxEpisodesPerRun,
           "--episodes-per-round must be in [1, 2^24], got " + std::to_string(episodes_per_round));
-  require(epochs >= 0, "--epochs must be at least 0, got " + std::to_string(epochs));
   require(seed < (uint64_t{1} << 32), "--seed must be below 2^32");
   parse_oracle_variant(oracle);  // throws for an unknown variant
-  require(batch >= 1, "--batch must be at least 1");
-  require(std::isfinite(lr) && lr > 0, "--lr must be a positive number");
-  require(std::isfinite(lr_end) && lr_end >= 0, "--lr-end must be a positive number (or 0: a constant --lr)");
-  require(std::isfinite(val_fraction) && val_fraction >= 0 && val_fraction < 1, "--val-fraction must be in [0, 1)");
-  require(!mirror || oracle == "direct",
-          "--mirror needs the direct oracle: the scan oracle always turns left to search, which a mirror would contradict");
-  require(std::isfinite(relabel) && relabel >= 0 && relabel <= 1, "--relabel must be in [0, 1]");
-  require(frame_instructions >= 1, "--frame-instructions must be at least 1");
+  train.validate();
+  if (train.mirror && oracle != "direct")
+    throw SettingError("mirror", " needs the direct oracle: the scan oracle always turns left to search, which a "
+                                 "mirror would contradict (turn it off)");
   require(threads >= 0, "--threads must be at least 0 (0: every core)");
   require(!out_dir.empty(), "no run folder given (--out)");
   env.validate();
 }
 
 json DaggerOptions::to_json() const {
-  json j = {{"algo", algo_name(algo)}, {"model", model_kind_name(model)}, {"mode", to_string(mode)},
-          {"rounds", rounds}, {"episodes_per_round", episodes_per_round}, {"epochs", epochs},
-          {"seed", seed}, {"oracle", oracle}, {"env", env.to_json()}, {"batch", batch}, {"lr", lr},
-          {"loss", loss_kind_name(loss)}, {"mirror", mirror}, {"val_fraction", val_fraction}};
-  // Recorded only when used, so that run folders of earlier versions still resume.
-  if (relabel > 0) j["relabel"] = relabel;
-  if (frame_instructions > 1) j["frame_instructions"] = frame_instructions;
-  if (relabel_draw != RelabelDraw::instruction) j["relabel_draw"] = relabel_draw_name(relabel_draw);
-  if (previous_action) j["previous_action"] = true;
-  if (lr_end > 0) j["lr_end"] = lr_end;
-  if (drop_repeats) j["drop_repeats"] = true;
-  // BC never runs its learner, so its runs are the same either way.
-  if (algo == ImitationAlgo::dagger && learner_actions != ActionChoice::greedy)
-    j["learner_actions"] = action_choice_name(learner_actions);
-  return j;
+  return {{"schema", kRecordSchema}, {"algo", algo_name(algo)}, {"model", model_kind_name(model)},
+          {"mode", to_string(mode)}, {"rounds", rounds}, {"episodes_per_round", episodes_per_round},
+          {"seed", seed}, {"oracle", oracle}, {"env", env.to_json()}, {"settings", train.to_json()}};
+}
+
+json migrate_options_record(const json& recorded) {
+  if (!recorded.is_object()) throw std::invalid_argument("run options are not a JSON object");
+  const int schema = recorded.value("schema", 1);
+  if (schema > kRecordSchema)
+    throw std::invalid_argument("run options of schema " + std::to_string(schema) + ", newer than this raygate's " +
+                                std::to_string(kRecordSchema));
+  if (schema == kRecordSchema) return recorded;
+  json v2 = {{"schema", kRecordSchema}};
+  for (const char* key : {"algo", "model", "mode", "rounds", "episodes_per_round", "seed", "oracle", "env"})
+    if (recorded.contains(key)) v2[key] = recorded.at(key);
+  v2["settings"] = migrate_v1_settings(recorded);
+  return v2;
 }
 
 json to_json(const RoundRecord& r) {
@@ -200,9 +200,11 @@ DaggerResult read_dagger_state(const std::string& run_dir) {
   try {
     std::ifstream in(path);
     const json state = json::parse(in);
-    if (state.at("format").get<int>() > kStateFormat)
-      throw std::runtime_error("state format " + std::to_string(state.at("format").get<int>()) +
-                               " is newer than this raygate's " + std::to_string(kStateFormat));
+    // Version 1 named its version "format".
+    const int schema = state.contains("schema") ? state.at("schema").get<int>() : state.at("format").get<int>();
+    if (schema > kRecordSchema)
+      throw std::runtime_error("state schema " + std::to_string(schema) + " is newer than this raygate's " +
+                               std::to_string(kRecordSchema));
     for (const json& r : state.at("rounds")) result.rounds.push_back(round_from_json(r));
     if (state.at("finished").get<bool>()) result.final_checkpoint = (fs::path(run_dir) / "final.h5").string();
   } catch (const std::exception& e) {
@@ -221,7 +223,13 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
   DaggerResult result = read_dagger_state(o.out_dir);
   if (fs::exists(state_path(o.out_dir))) {
     std::ifstream in(state_path(o.out_dir));
-    const json then = json::parse(in).at("options");
+    const json recorded = json::parse(in).at("options");
+    json then;
+    try {
+      then = migrate_options_record(recorded);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(state_path(o.out_dir).string() + ": " + e.what());
+    }
     if (then != o.to_json())
       throw std::runtime_error(o.out_dir + " holds a run with other options (" + then.dump() +
                                "); give another --out or the same options to resume it");
@@ -260,7 +268,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
     g.threads = o.threads;
     g.progress = o.progress;
     std::unique_ptr<LearnedPolicy> learner;
-    if (rec.beta < 1) learner = load_learned_policy(previous, o.threads, o.learner_actions);
+    if (rec.beta < 1) learner = load_learned_policy(previous, o.threads, ActionChoice::greedy);
     const std::string config_json = generation_config_json(g, oracle, learner.get(), rec.beta, r);
     rec.shard = (data_dir / shard_file_name(g, config_json, r)).string();
     if (r == 1 && rec.beta == 1 && o.algo == ImitationAlgo::dagger && !o.first_round_from.empty() &&
@@ -297,18 +305,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
       for (const RoundRecord& done : result.rounds) t.data.push_back(done.shard);
       t.data.push_back(rec.shard);
       t.model = o.model;
-      t.epochs = o.epochs;
-      t.batch = o.batch;
-      t.lr = o.lr;
-      t.lr_end = o.lr_end;
-      t.loss = o.loss;
-      t.mirror = o.mirror;
-      t.relabel = o.relabel;
-      t.frame_instructions = o.frame_instructions;
-      t.relabel_draw = o.relabel_draw;
-      t.previous_action = o.previous_action;
-      t.drop_repeats = o.drop_repeats;
-      t.val_fraction = o.val_fraction;
+      t.config = o.train;
       t.seed = o.seed;
       t.threads = o.threads;
       t.progress = o.progress;
@@ -321,7 +318,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
       }
       TrainResult tr;
       try {
-        say(o.progress, head + ": training " + std::to_string(o.epochs) + " epochs over " +
+        say(o.progress, head + ": training " + std::to_string(o.train.epochs) + " epochs over " +
                             std::to_string(t.data.size()) + " shards" + (t.resume.empty() ? "" : " (resuming)"));
         tr = train(t);
       } catch (const CheckpointError& e) {

@@ -25,9 +25,8 @@
 #include "generator/config.hpp"
 #include "generator/episode.hpp"
 #include "train/learned_policy.hpp"
-#include "train/loss.hpp"
 #include "train/model.hpp"
-#include "train/relabel.hpp"
+#include "train/train_config.hpp"
 
 namespace raygate::train {
 
@@ -46,25 +45,11 @@ struct DaggerOptions {
   ModelKind model = ModelKind::gated_attention;
   Mode mode = Mode::Easy;
   int rounds = 4;
-  int episodes_per_round = 100;
-  int epochs = 10;                 // per round, over all shards so far
+  int episodes_per_round = 300;
   uint64_t seed = 1;               // maps, initial weights, shuffles; < 2^32
   std::string oracle = "direct";   // oracle variant: labels (and acts with probability beta)
   EnvConfig env;                   // image size etc.
-  int batch = 32;
-  double lr = 7e-4;
-  double lr_end = 0;               // > 0: each round's rate falls linearly to this (TrainOptions)
-  LossKind loss = LossKind::huber;
-  bool mirror = false;             // mirrored training states (TrainOptions::mirror); direct oracle only
-  double relabel = 0;              // share of training states relabelled (TrainOptions::relabel)
-  int frame_instructions = 1;      // instructions per training frame (TrainOptions::frame_instructions)
-  RelabelDraw relabel_draw = RelabelDraw::instruction;  // TrainOptions::relabel_draw
-  bool previous_action = false;    // the network also reads the previous action (TrainOptions)
-  bool drop_repeats = false;       // train on each distinct state of an episode once (TrainOptions)
-  // How the learner acts in its share of the steps. sample: as the table evaluates it, so that
-  // DAgger records the states the evaluated policy visits.
-  ActionChoice learner_actions = ActionChoice::greedy;
-  double val_fraction = 0.05;      // episodes held out of training for the validation line
+  TrainConfig train;               // each round's training (epochs: per round, over all shards so far)
   int threads = 0;                 // 0: every core (results are reproducible per thread count)
   std::string out_dir;             // RUN_DIR
   bool progress = true;            // progress lines on stderr
@@ -74,11 +59,16 @@ struct DaggerOptions {
   // the result is the same either way.
   std::string first_round_from;
 
-  void validate() const;  // throws std::invalid_argument naming the bad option
-  // Everything that determines the result (not threads or progress): a resumed run must
-  // match the state file's.
+  void validate() const;  // throws std::invalid_argument (SettingError for a setting) naming the bad option
+  // Everything that determines the result (not threads or progress), with its schema
+  // version: a resumed run must match the state file's.
   nlohmann::json to_json() const;
 };
+
+// A recorded to_json() of any schema as the current schema's (version 1 through
+// migrate_v1_settings). Throws std::invalid_argument for a record of a newer schema or one
+// made with a setting since removed.
+nlohmann::json migrate_options_record(const nlohmann::json& recorded);
 
 struct RoundRecord {
   int round = 0;

@@ -58,7 +58,6 @@ void LearnedPolicy::act(const std::vector<Observation>& batch, std::vector<Actio
     const size_t n = std::min(batch.size() - begin, static_cast<size_t>(max_batch_));
     frames_.resize(n * frame);
     tokens_.resize(n);
-    previous_.resize(n);
     for (size_t i = 0; i < n; ++i) {
       const Observation& o = batch[begin + i];
       if (!o.frame || !o.episode) throw std::invalid_argument("the learned policy needs each observation's frame and episode");
@@ -67,9 +66,8 @@ void LearnedPolicy::act(const std::vector<Observation>& batch, std::vector<Actio
       for (size_t k = 0; k < frame; ++k) dst[k] = o.frame[k] * scale;
       const auto& t = catalog.instruction(o.episode->instruction_id).tokens;
       tokens_[i].assign(t.begin(), t.end());
-      previous_[i] = previous_action_index(o.state ? o.state->last_action : -1);
     }
-    model_->forward(frames_.data(), tokens_, FrameLayout::hwc, previous_.data());
+    model_->forward(frames_.data(), tokens_, FrameLayout::hwc);
     const float* p = model_->probabilities();
     for (size_t i = 0; i < n; ++i) {
       const Observation& o = batch[begin + i];

@@ -44,7 +44,6 @@ class LearnedPolicy : public Policy {
   ActionChoice choice_;
   std::vector<float> frames_;                 // [B, H, W, 3]
   std::vector<std::vector<int>> tokens_;      // [B][words]
-  std::vector<int> previous_;                 // [B] previous_action_index of each state
 };
 
 // The policy of a checkpoint (any model kind, at its own image size). Throws

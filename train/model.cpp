@@ -47,7 +47,7 @@ int feature_size_of(const ModelConfig& c) {
   return s.out_channels * s.positions();
 }
 
-// What the GA product or the Concat join gives fc, before any previous-action input.
+// What the GA product or the Concat join gives fc.
 int head_size_of(const ModelConfig& c) {
   return feature_size_of(c) + (c.kind == ModelKind::concat ? c.hidden : 0);
 }
@@ -77,8 +77,7 @@ std::string ModelConfig::to_json() const {
   std::ostringstream s;
   s << "{\"model\": \"" << model_kind_name(kind) << "\", \"height\": " << height << ", \"width\": " << width
     << ", \"vocabulary\": " << vocabulary << ", \"embedding\": " << embedding << ", \"hidden\": " << hidden
-    << ", \"fc\": " << fc << ", \"actions\": " << actions
-    << ", \"previous_action\": " << (previous_action ? "true" : "false") << "}";
+    << ", \"fc\": " << fc << ", \"actions\": " << actions << "}";
   return s.str();
 }
 
@@ -91,7 +90,7 @@ Network<T>::Network(const ModelConfig& config, uint64_t seed)
       embedding_("embedding", config.vocabulary, config.embedding),
       gru_("gru", config.embedding, config.hidden),
       attention_("attention", config.hidden, kAttention, false),
-      fc_("fc", head_size_of(config) + (config.previous_action ? kPreviousActionInputs : 0), config.fc, true),
+      fc_("fc", head_size_of(config), config.fc, true),
       policy_("policy", config.fc, config.actions, false) {
   initialise(seed);
 }
@@ -180,8 +179,6 @@ std::vector<LayerSummary> Network<T>::summary() const {
   } else {
     rows.push_back({"concat", shape_text({feature_size() + config_.hidden}), {}});
   }
-  if (config_.previous_action)
-    rows.push_back({"concat previous action one-hot", shape_text({fc_.in()}), {}});
   rows.push_back({"fc Linear +ReLU", shape_text({config_.fc}), {fc_.weight.name, fc_.bias.name}});
   rows.push_back({"policy Linear", shape_text({config_.actions}), {policy_.weight.name, policy_.bias.name}});
   rows.push_back({"softmax", shape_text({config_.actions}), {}});
@@ -217,10 +214,6 @@ void Network<T>::reserve(int frames, int batch) {
   features_.resize(B * feature_size());
   attention_logits_.resize(B * kAttention);
   attention_gates_.resize(B * kAttention);
-  if (config_.previous_action) {
-    head_.resize(B * head_size_of(config_));
-    previous_.resize(B * kPreviousActionInputs);
-  }
   joined_.resize(B * fc_.in());
   hidden_.resize(B * config_.fc);
   logits_.resize(B * config_.actions);
@@ -263,11 +256,10 @@ void Network<T>::encode_instructions(const std::vector<std::vector<int>>& instru
 
 template <class T>
 void Network<T>::forward(const T* frames, const std::vector<std::vector<int>>& instructions, FrameLayout layout,
-                         const int* previous, const std::vector<int>& frame_of) {
+                         const std::vector<int>& frame_of) {
   const int B = static_cast<int>(instructions.size());
   if (B < 1) throw std::runtime_error("forward of an empty batch");
   if (!frames) throw std::runtime_error("forward without frames");
-  if (config_.previous_action && !previous) throw std::runtime_error("this model needs the previous actions");
   int F = B;  // frames through the convolutions
   if (!frame_of.empty()) {
     if (static_cast<int>(frame_of.size()) != B)
@@ -311,24 +303,13 @@ void Network<T>::forward(const T* frames, const std::vector<std::vector<int>>& i
                   features_.data() + static_cast<size_t>(b) * N);
   }
 
-  // Without the previous-action input the head is fc's input itself.
-  T* head = config_.previous_action ? head_.data() : joined_.data();
+  T* head = joined_.data();
   if (config_.kind == ModelKind::gated_attention) {
     attention_.forward(instruction_.data(), attention_logits_.data(), B);
     nn::Sigmoid::forward(attention_logits_.data(), attention_gates_.data(), static_cast<size_t>(B) * kAttention);
     nn::GatedAttention::forward(features_.data(), attention_gates_.data(), head, B, C3, P3);
   } else {
     nn::Concat::forward(features_.data(), N, instruction_.data(), config_.hidden, head, B);
-  }
-  if (config_.previous_action) {
-    std::fill(previous_.begin(), previous_.begin() + static_cast<size_t>(B) * kPreviousActionInputs, T(0));
-    for (int b = 0; b < B; ++b) {
-      if (previous[b] < 0 || previous[b] >= kPreviousActionInputs)
-        throw std::runtime_error("previous action " + std::to_string(previous[b]) + " of sample " + std::to_string(b) +
-                                 " is not 0..3");
-      previous_[static_cast<size_t>(b) * kPreviousActionInputs + previous[b]] = T(1);
-    }
-    nn::Concat::forward(head_.data(), head_size_of(config_), previous_.data(), kPreviousActionInputs, joined_.data(), B);
   }
   fc_.forward(joined_.data(), hidden_.data(), B);
   policy_.forward(hidden_.data(), logits_.data(), B);
@@ -379,14 +360,7 @@ void Network<T>::backward_logits(const T* d_logits) {
   policy_.backward(hidden_.data(), logits_.data(), d_logits, d_hidden_.data(), B);
   fc_.backward(joined_.data(), hidden_.data(), d_hidden_.data(), d_joined_.data(), B);
   const int P3 = conv3_.shape().positions(), C3 = conv3_.shape().out_channels, F = feature_size();
-  T* d_head = d_joined_.data();
-  if (config_.previous_action) {
-    // The previous-action columns are inputs: their gradient is dropped.
-    const int N = head_size_of(config_);
-    zeroed(d_head_, Bs * N);
-    nn::Concat::backward(d_joined_.data(), d_head_.data(), N, static_cast<T*>(nullptr), kPreviousActionInputs, B);
-    d_head = d_head_.data();
-  }
+  const T* d_head = d_joined_.data();
   if (config_.kind == ModelKind::gated_attention) {
     zeroed(d_gates_, Bs * kAttention);
     zeroed(d_attention_logits_, Bs * kAttention);
@@ -431,9 +405,9 @@ template class Network<double>;
 
 double train_step(Model& model, RMSProp<float>& optimiser, const float* frames,
                   const std::vector<std::vector<int>>& instructions, const int* actions, LossKind loss,
-                  FrameLayout layout, const int* previous, const std::vector<int>& frame_of) {
+                  FrameLayout layout, const std::vector<int>& frame_of) {
   model.zero_grad();
-  model.forward(frames, instructions, layout, previous, frame_of);
+  model.forward(frames, instructions, layout, frame_of);
   const double value = model.backward(actions, loss);
   if (!std::isfinite(value)) throw std::runtime_error("loss is " + std::to_string(value) + ": training diverged");
   optimiser.step();

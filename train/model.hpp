@@ -7,10 +7,6 @@
 //   GA:     attention = sigmoid(Linear 256->64) [B,64]; each a[c] scales map c -> [B,8704]
 //   Concat: [flatten, instruction] -> [B,8960]
 //   -> fc Linear 512 + ReLU -> policy Linear 3 = logits [B,3] -> softmax = probabilities.
-// With previous_action (off by default, not in the paper) a one-hot of the action that led
-// to the frame (turn left, turn right, forward, none at the start) is appended to fc's input,
-// so fc.weight gets 4 more columns: memory enough that a greedy policy can tell a state it
-// came back to from the first visit (eval/loops.hpp).
 // Parameters are named and shaped as the equivalent PyTorch module's state_dict (conv1.weight
 // [128,3,8,8], gru.weight_ih_l0 [768,32], fc.weight [512, 8704|8960], ...); feature maps run
 // channels-last inside, but every tensor a user sees is in PyTorch's layout.
@@ -45,15 +41,10 @@ struct ModelConfig {
   int hidden = 256;               // GRU size = instruction vector
   int fc = 512;                   // policy hidden layer
   int actions = 3;                // turn left, turn right, move forward
-  bool previous_action = false;   // the previous action as a one-hot input to fc (above)
   // Throws one clear line for a size that cannot work (e.g. an image smaller than the convs need).
   void validate() const;
   std::string to_json() const;
 };
-
-// The previous-action input: indices 0..2 are the actions, 3 is the start of an episode.
-inline constexpr int kPreviousActionInputs = 4;
-inline int previous_action_index(int last_action) { return last_action < 0 ? 3 : last_action; }
 
 // How frames are laid out in memory: PyTorch's [B,3,H,W] or the dataset's [B,H,W,3].
 enum class FrameLayout { chw, hwc };
@@ -85,15 +76,12 @@ class Network {
   // Forward pass for B = instructions.size() samples. frames: [B,3,H,W] (chw) or [B,H,W,3]
   // (hwc), floats in [0,1]; instructions: B lists of token ids. Keeps what backward needs
   // (with hwc the frames are read again by backward: keep them alive until then).
-  // previous: [B] previous_action_index values, required when config().previous_action
-  // and ignored otherwise.
   // frame_of, when not empty, has one entry per sample: the frame (index into `frames`) it
   // shows, so that several instructions can share one frame. The convolutions then run once
   // per frame and their gradient is the sum over the frame's samples: the frame's
   // instructions cost little more than one (fc and the heads per sample).
   void forward(const T* frames, const std::vector<std::vector<int>>& instructions,
-               FrameLayout layout = FrameLayout::chw, const int* previous = nullptr,
-               const std::vector<int>& frame_of = {});
+               FrameLayout layout = FrameLayout::chw, const std::vector<int>& frame_of = {});
   int batch() const { return batch_; }
   int frames() const { return frames_; }  // frames through the convolutions in the last forward
   const T* logits() const { return logits_.data(); }              // [B, actions]
@@ -127,9 +115,7 @@ class Network {
   std::vector<T> frame_features_;  // [frames, C, P] flattened conv3 output, when frames are shared
   std::vector<T> features_;      // [B, C, P] flattened conv3 output of each sample's frame
   std::vector<T> attention_logits_, attention_gates_;  // [B, 64]
-  std::vector<T> head_;          // GA product or Concat join: [B, 8704] or [B, 8960]
-  std::vector<T> previous_;      // [B, 4] one-hot previous actions (previous_action only)
-  std::vector<T> joined_;        // fc input: head_, then previous_ when present
+  std::vector<T> joined_;        // fc input, the GA product or Concat join: [B, 8704] or [B, 8960]
   std::vector<T> hidden_, logits_, probabilities_;   // [B,512], [B,3], [B,3]
   std::vector<T> instruction_;   // [B, hidden]
   // Distinct instructions of the batch: the GRU encodes each once, all of them in step.
@@ -137,7 +123,7 @@ class Network {
   std::vector<int> tokens_, lengths_, last_;  // distinct ones' words one after another; lengths; last rows
   std::vector<T> words_, states_, caches_;    // those rows' [N,E], [N,H], [N,4H]
   // Gradients of the activations (same shapes as above).
-  std::vector<T> d_a1_, d_a2_, d_a3_, d_frame_features_, d_features_, d_head_, d_gates_, d_attention_logits_, d_joined_, d_hidden_,
+  std::vector<T> d_a1_, d_a2_, d_a3_, d_frame_features_, d_features_, d_gates_, d_attention_logits_, d_joined_, d_hidden_,
       d_logits_, d_probabilities_, d_instruction_, d_states_, d_words_;
 };
 
@@ -146,7 +132,6 @@ using Model = Network<float>;
 // One optimisation step: zero grads, forward, loss, backward, RMSProp update. Returns the loss.
 double train_step(Model& model, RMSProp<float>& optimiser, const float* frames,
                   const std::vector<std::vector<int>>& instructions, const int* actions, LossKind loss,
-                  FrameLayout layout = FrameLayout::chw, const int* previous = nullptr,
-                  const std::vector<int>& frame_of = {});
+                  FrameLayout layout = FrameLayout::chw, const std::vector<int>& frame_of = {});
 
 }  // namespace raygate::train

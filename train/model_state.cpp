@@ -66,8 +66,10 @@ ModelConfig model_config_of(const std::string& path, const Checkpoint& ckpt) {
     take("hidden", m.hidden);
     take("fc", m.fc);
     take("actions", m.actions);
-    // Absent in checkpoints from before the option: the paper's network.
-    if (j.contains("previous_action") && j["previous_action"].is_boolean()) m.previous_action = j["previous_action"].get<bool>();
+    // A network with the previous-action input, a setting since removed (no measured gain).
+    if (j.value("previous_action", false) == true)
+      fail(path, "a network with the previous-action input, which this raygate no longer has "
+                 "(docs/notes/2026-12-20-removed-settings.md)");
   }
   try {
     m.validate();

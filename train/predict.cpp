@@ -48,13 +48,16 @@ PredictResult predict(const PredictOptions& o) {
     f.create_int32("prediction", {n});
     f.create_int32("oracle_action", {n});
     // Reading overlaps the forward passes; HDF5 (built thread-safe) serialises the calls.
-    BatchStream stream(data, data.all_states(), o.batch, /*prefetch=*/true);
+    BatchPlan plan;
+    plan.states = data.all_states();
+    plan.batch_size = o.batch;
+    BatchStream stream(data, std::move(plan));
     Batch b;
     uint64_t first = 0;
     size_t correct = 0;
     std::vector<int32_t> shard, row, prediction, oracle;
     while (stream.next(b)) {
-      model.forward(b.images.data(), b.tokens, b.layout, b.previous.data());
+      model.forward(b.images.data(), b.tokens, b.layout);
       shard.resize(b.size);
       row.resize(b.size);
       prediction.resize(b.size);

@@ -178,47 +178,14 @@ double Relabels::mean_choices() const {
   return states ? static_cast<double>(choices) / static_cast<double>(states) : 0;
 }
 
-RelabelDraw parse_relabel_draw(const std::string& s) {
-  if (s == "instruction") return RelabelDraw::instruction;
-  if (s == "object") return RelabelDraw::object;
-  throw std::invalid_argument("unknown relabel draw '" + s + "' (expected instruction or object)");
-}
-
-const char* relabel_draw_name(RelabelDraw d) { return d == RelabelDraw::object ? "object" : "instruction"; }
-
-namespace {
-
-// A choice of a state drawn object first: a uniform object among those of choices 1..n-1,
-// then a uniform one of that object's choices. 0 when there is none.
-uint32_t object_first_pick(const std::vector<RelabelChoice>& choices, Random& rng) {
-  std::array<uint32_t, kObjectsPerEpisode> count{};
-  for (size_t c = 1; c < choices.size(); ++c) ++count[choices[c].slot];
-  uint32_t objects = 0;
-  for (const uint32_t n : count) objects += n > 0;
-  if (objects == 0) return 0;
-  uint64_t object = rng.below(objects);
-  int slot = 0;
-  while (count[slot] == 0 || object-- > 0) ++slot;
-  uint64_t which = rng.below(count[slot]);
-  for (size_t c = 1;; ++c)
-    if (choices[c].slot == slot && which-- == 0) return static_cast<uint32_t>(c);
-}
-
-}  // namespace
-
 std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states, double share,
-                                   uint64_t seed, int epoch, RelabelDraw draw) {
+                                   uint64_t seed, int epoch) {
   Random rng = epoch_random(seed, 0x72656c6162656cull, epoch);  // "relabel"
   std::vector<uint32_t> plan(states.size(), 0);
   for (size_t i = 0; i < states.size(); ++i) {
     const std::vector<RelabelChoice>& choices = relabels.choices(states[i]);
     const size_t others = choices.size() - 1;
     const bool relabel = rng.uniform(0, 1) < share;  // drawn for every sample: the stream stays aligned
-    if (draw == RelabelDraw::object) {
-      const uint32_t pick = object_first_pick(choices, rng);
-      if (relabel) plan[i] = pick;
-      continue;
-    }
     const uint64_t pick = rng.below(others > 0 ? others : 1);
     if (relabel && others > 0) plan[i] = static_cast<uint32_t>(1 + pick);
   }
@@ -226,39 +193,21 @@ std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<S
 }
 
 std::vector<uint32_t> extra_choices(const Relabels& relabels, const std::vector<StateRef>& states,
-                                    const std::vector<uint32_t>& plan, int extra, uint64_t seed, int epoch,
-                                    RelabelDraw draw) {
+                                    const std::vector<uint32_t>& plan, int extra, uint64_t seed, int epoch) {
   if (plan.size() != states.size()) throw std::invalid_argument("extra_choices: one plan entry per state");
   Random rng = epoch_random(seed, 0x6578747261ull, epoch);  // "extra"
   const size_t per = static_cast<size_t>(std::max(extra, 0));
   std::vector<uint32_t> out(states.size() * per, kNoChoice);
   std::vector<uint32_t> others;
-  std::vector<std::pair<uint64_t, uint32_t>> ranked;  // (order key, choice)
   for (size_t i = 0; i < states.size(); ++i) {
     const std::vector<RelabelChoice>& choices = relabels.choices(states[i]);
     const uint32_t n = static_cast<uint32_t>(choices.size());
     others.clear();
     for (uint32_t c = 0; c < n; ++c)
       if (c != plan[i]) others.push_back(c);
-    // A uniform shuffle of the others (partial for `instruction`: only the first `per` are used).
+    // A partial uniform shuffle of the others: only the first `take` are used.
     const size_t take = std::min(per, others.size());
-    const size_t shuffle = draw == RelabelDraw::object ? others.size() : take;
-    for (size_t k = 0; k < shuffle; ++k) std::swap(others[k], others[k + rng.below(others.size() - k)]);
-    if (draw == RelabelDraw::object) {
-      // Round-robin over the objects: key = (how many of its object's choices come before it
-      // in the shuffle, counting plan[i] as one, object rank); objects ranked at random.
-      std::array<uint64_t, kObjectsPerEpisode> rank{}, seen{};
-      for (int slot = 0; slot < kObjectsPerEpisode; ++slot) rank[slot] = rng.below(1u << 30);
-      if (plan[i] < n) seen[choices[plan[i]].slot] = 1;
-      ranked.clear();
-      for (const uint32_t c : others) {
-        const int slot = choices[c].slot;
-        ranked.push_back({seen[slot]++ << 40 | rank[slot] << 3 | static_cast<uint64_t>(slot), c});
-      }
-      std::stable_sort(ranked.begin(), ranked.end(),
-                       [](const auto& a, const auto& b) { return a.first < b.first; });
-      for (size_t k = 0; k < take; ++k) others[k] = ranked[k].second;
-    }
+    for (size_t k = 0; k < take; ++k) std::swap(others[k], others[k + rng.below(others.size() - k)]);
     for (size_t k = 0; k < take; ++k) out[i * per + k] = others[k];
   }
   return out;

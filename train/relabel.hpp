@@ -26,15 +26,6 @@ struct RelabelChoice {
   uint8_t slot = 0;   // the scene's object the instruction picks out
 };
 
-// How a relabelled choice is drawn. instruction: uniformly among the state's choices.
-// object: a uniformly drawn object of the scene first, then one of its instructions, and a
-// frame's extra choices spread over as many objects as it has. Objects that many
-// instructions name (a scene's torches and pillars: by colour, size, both) otherwise crowd
-// out those that few name (keycards, skullkeys), which are also the hardest to see.
-enum class RelabelDraw { instruction, object };
-RelabelDraw parse_relabel_draw(const std::string& s);  // throws std::invalid_argument
-const char* relabel_draw_name(RelabelDraw d);
-
 // The episode of a shard's row to replay: the generator's own episode for the row's seed
 // when it is the recorded scene, else the row as recorded. Rows keep positions as float32,
 // and near one of its thresholds the oracle's choice can flip on that rounding (an oracle
@@ -60,23 +51,19 @@ class Relabels {
 };
 
 // Which choice each of an epoch's samples shows: with probability `share` one of the other
-// choices of its state (drawn as `draw` says), else the recorded one (0). Seeded by
-// (seed, epoch) like the shuffle, so resume needs no state beyond them.
+// choices of its state, drawn uniformly, else the recorded one (0). Seeded by (seed, epoch)
+// like the shuffle, so resume needs no state beyond them.
 std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states, double share,
-                                   uint64_t seed, int epoch, RelabelDraw draw = RelabelDraw::instruction);
+                                   uint64_t seed, int epoch);
 
 // "No choice" in extra_choices' table (a state with fewer choices than asked for).
 inline constexpr uint32_t kNoChoice = 0xffffffffu;
 
 // Up to `extra` more choices per state, shown with the same frame (the frame's
-// convolutions then serve all of them; TrainOptions::frame_instructions), without
-// replacement among the state's choices other than plan[i], kNoChoice where it has fewer.
-// instruction: drawn uniformly. object: one choice of each object in a random order of the
-// objects, those of plan[i]'s object last, then a second of each, and so on (each object's
-// own choices in a random order). [states.size() * extra], state by state; seeded by
-// (seed, epoch) like the plan.
+// convolutions then serve all of them; TrainConfig::frame_instructions), drawn uniformly
+// without replacement among the state's choices other than plan[i], kNoChoice where it has
+// fewer. [states.size() * extra], state by state; seeded by (seed, epoch) like the plan.
 std::vector<uint32_t> extra_choices(const Relabels& relabels, const std::vector<StateRef>& states,
-                                    const std::vector<uint32_t>& plan, int extra, uint64_t seed, int epoch,
-                                    RelabelDraw draw = RelabelDraw::instruction);
+                                    const std::vector<uint32_t>& plan, int extra, uint64_t seed, int epoch);
 
 }  // namespace raygate::train

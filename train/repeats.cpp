@@ -7,21 +7,18 @@ namespace raygate::train {
 namespace {
 
 // What makes two states of one episode the same sample, short of the frame's bytes.
-using SampleKey = std::tuple<uint32_t /*shard*/, uint32_t /*episode*/, uint32_t /*chunk crc*/, int /*label*/,
-                             int /*previous action*/>;
+using SampleKey = std::tuple<uint32_t /*shard*/, uint32_t /*episode*/, uint32_t /*chunk crc*/, int /*label*/>;
 
 }  // namespace
 
-std::vector<StateRef> without_repeats(const TrainingData& data, const std::vector<StateRef>& states,
-                                      bool by_previous_action) {
+std::vector<StateRef> without_repeats(const TrainingData& data, const std::vector<StateRef>& states) {
   std::map<SampleKey, std::vector<StateRef>> kept;  // per key, the distinct frames kept so far
   std::vector<StateRef> out;
   out.reserve(states.size());
   for (const StateRef& ref : states) {
     const dataset::ShardReader& shard = data.shards()[ref.shard];
     const dataset::StepRecord& step = shard.steps()[ref.row];
-    const SampleKey key{ref.shard, step.episode, shard.frame_checksums()[ref.row], step.oracle_action,
-                        by_previous_action ? previous_action_at(shard, ref.row) : 0};
+    const SampleKey key{ref.shard, step.episode, shard.frame_checksums()[ref.row], step.oracle_action};
     std::vector<StateRef>& same_key = kept[key];
     bool repeat = false;
     if (!same_key.empty()) {  // a checksum match: compare the stored bytes (the codec is deterministic)

@@ -11,9 +11,7 @@
 namespace raygate::train {
 
 // `states` without those that repeat an earlier state of the same episode: the same frame
-// (compared by its stored chunk, byte for byte), the same oracle label and, when
-// `by_previous_action`, the same previous action (an input of such networks). Order is kept.
-std::vector<StateRef> without_repeats(const TrainingData& data, const std::vector<StateRef>& states,
-                                      bool by_previous_action);
+// (compared by its stored chunk, byte for byte) and the same oracle label. Order is kept.
+std::vector<StateRef> without_repeats(const TrainingData& data, const std::vector<StateRef>& states);
 
 }  // namespace raygate::train

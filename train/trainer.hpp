@@ -12,54 +12,20 @@
 
 #include "train/loss.hpp"
 #include "train/model.hpp"
-#include "train/relabel.hpp"
+#include "train/train_config.hpp"
 
 namespace raygate::train {
 
 struct TrainOptions {
   std::vector<std::string> data;  // dataset folders (or shard files); every shard is read
   ModelKind model = ModelKind::gated_attention;
-  int epochs = 10;           // total epochs (a resumed run counts those already done)
-  int batch = 32;            // a batch larger than the training set takes all of it
-  double lr = 1e-4;          // RMSProp learning rate (docs/training.md: why not larger)
-  // When > 0: the learning rate falls linearly, epoch by epoch, from lr in the first epoch to
-  // lr_end in the last of `epochs` (so a resume must keep --epochs to continue the same run).
-  double lr_end = 0;
-  double alpha = 0.99;       // RMSProp smoothing
-  double eps = 1e-8;         // RMSProp epsilon, outside the square root (PyTorch)
-  double momentum = 0;
-  bool centered = false;
-  double val_fraction = 0.1;  // episodes held out for validation, chosen from the seed
+  TrainConfig config;        // the training settings (train/train_config.hpp)
   uint64_t seed = 1;         // initial weights, validation split, shuffles
   int threads = 0;           // 0: every core
-  LossKind loss = LossKind::huber;
-  // Show each training sample mirrored left-right (turn labels swapped) with probability
-  // 1/2 per epoch: the world and the direct oracle are mirror-symmetric, so this doubles
-  // the distinct states seen. Validation is never mirrored.
-  bool mirror = false;
-  // The share of training samples shown, per epoch, with another of the training
-  // instructions that pick out one object of their scene and the oracle's action towards
-  // that object, drawn at random (train/relabel.hpp); 0: none. Validation keeps the
-  // recorded instruction and label.
-  double relabel = 0;
-  // Instructions shown per training frame: the one above (recorded or relabelled), and up to
-  // frame_instructions - 1 more of the frame's relabelled choices, drawn at random each epoch
-  // (train/relabel.hpp, extra_choices). The convolutions run once per frame, so a frame
-  // teaches several instructions for little more than the cost of one; the loss is the mean
-  // over all of a batch's (frame, instruction) samples. 1: one sample per frame.
-  int frame_instructions = 1;
-  // How the relabelled and extra choices are drawn: uniformly among the instructions, or an
-  // object of the scene first (train/relabel.hpp, RelabelDraw).
-  RelabelDraw relabel_draw = RelabelDraw::instruction;
-  // The network also reads the previous action (ModelConfig::previous_action).
-  bool previous_action = false;
-  // Leave out the states that repeat an earlier one of their episode as a training sample
-  // (train/repeats.hpp: a looping learner's DAgger rows), in training and validation.
-  bool drop_repeats = false;
   std::string out;           // checkpoint written at the end of every epoch (required)
   std::string resume;        // continue this checkpoint: weights, optimiser, epoch, history
   std::string warm_start;    // start from this checkpoint's weights (and optimiser state),
-                             // as a new run of `epochs` epochs (DAgger rounds)
+                             // as a new run of config.epochs epochs (DAgger rounds)
   bool progress = true;      // progress lines on stderr
   bool prefetch = true;      // read the next batch while computing this one
   // Called after each training batch's backward, before the loss check and the update
@@ -67,10 +33,11 @@ struct TrainOptions {
   // part of the recorded config.
   std::function<void(int epoch, size_t batch, double loss, Model& model)> on_batch;
 
-  // Throws std::invalid_argument naming the first bad option.
+  // Throws std::invalid_argument (SettingError for a setting) naming the first bad option.
   void validate() const;
+  // The checkpoint's train_config: {"schema", "data", "model", "seed", "threads", "warm_start", "settings"}.
   std::string to_json() const;
-  // Fills the options that the checkpoint's train_config records (for --resume).
+  // Reads a train_config of any schema (version 1 through migrate_v1_settings).
   static TrainOptions from_json(const std::string& json);
 };
 
@@ -91,9 +58,6 @@ struct TrainResult {
   int epochs_done = 0;
   std::string checkpoint;  // options.out
 };
-
-// The learning rate of 0-based `epoch`: lr, or the linear schedule towards lr_end.
-double epoch_lr(const TrainOptions& options, int epoch);
 
 // A non-finite loss: the run stops and options.out keeps the last good checkpoint.
 class TrainingDiverged : public std::runtime_error {
