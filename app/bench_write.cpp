@@ -8,7 +8,7 @@
 #include "app/command.hpp"
 #include "app/env_flags.hpp"
 #include "bench/oracle_frames.hpp"
-#include "dataset/write_bench.hpp"
+#include "bench/write_bench.hpp"
 
 namespace raygate::app {
 namespace {
@@ -31,9 +31,9 @@ void add_bench_write(CLI::App& root) {
   cmd->callback([f] {
     const EnvConfig config;
     const int frames = static_cast<int>(positive_count(f->frames, "--frames"));
-    dataset::WriteBenchOptions o;
+    bench::WriteBenchOptions o;
     o.threads = thread_count(f->threads);
-    const auto r = dataset::run_write_bench(bench::oracle_frames(frames, config), config.height, config.width, o);
+    const auto r = bench::run_write_bench(bench::oracle_frames(frames, config), config.height, config.width, o);
     if (f->json) std::printf("%s\n", r.to_json().dump().c_str());
     else std::printf("%s\n", r.to_text().c_str());
   });

@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench/oracle_frames.hpp"
-#include "dataset/write_bench.hpp"
+#include "bench/write_bench.hpp"
 
 namespace raygate {
 namespace {
@@ -23,9 +23,9 @@ int env_int(const char* name, int fallback) {
 TEST(WriteBench, RealFramesTakeAtMostThirtyPercentOnDisk) {
   const EnvConfig config;
   const auto frames = bench::oracle_frames(env_int("RAYGATE_WRITE_BENCH_FRAMES", 600), config);
-  dataset::WriteBenchOptions o;
+  bench::WriteBenchOptions o;
   o.threads = env_int("RAYGATE_WRITE_BENCH_THREADS", 2);
-  const auto r = dataset::run_write_bench(frames, config.height, config.width, o);
+  const auto r = bench::run_write_bench(frames, config.height, config.width, o);
   std::printf("%s%s\n", r.to_text().c_str(), r.to_json().dump().c_str());
   EXPECT_LE(r.disk_ratio, 0.30);
   EXPECT_LE(r.compress_ratio, 0.30);

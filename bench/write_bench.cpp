@@ -1,4 +1,4 @@
-#include "dataset/write_bench.hpp"
+#include "bench/write_bench.hpp"
 
 #include <libdeflate.h>
 #include <stdlib.h>
@@ -17,7 +17,9 @@
 #include "dataset/frame_codec.hpp"
 #include "dataset/shard.hpp"
 
-namespace raygate::dataset {
+namespace raygate::bench {
+using namespace raygate::dataset;  // the shard writer and frame codec under test
+
 namespace {
 
 double thread_cpu() {
@@ -173,4 +175,4 @@ std::string WriteBenchResult::to_text() const {
   return b;
 }
 
-}  // namespace raygate::dataset
+}  // namespace raygate::bench

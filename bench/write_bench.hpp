@@ -9,7 +9,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
-namespace raygate::dataset {
+namespace raygate::bench {
 
 struct WriteBenchOptions {
   int threads = 1;
@@ -42,4 +42,4 @@ struct WriteBenchResult {
 WriteBenchResult run_write_bench(const std::vector<uint8_t>& frames, int height, int width,
                                  const WriteBenchOptions& options = {});
 
-}  // namespace raygate::dataset
+}  // namespace raygate::bench
