@@ -38,6 +38,7 @@ pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 
 include(cmake/RaygateLibrary.cmake)
 
+add_subdirectory(base)
 add_subdirectory(data)
 add_subdirectory(generator)
 add_subdirectory(oracle)

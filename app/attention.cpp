@@ -2,14 +2,14 @@
 // Figure 5), and the Ceres probes saying which dimensions predict colour, type and size.
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "app/command.hpp"
+#include "base/atomic_file.hpp"
 #include "eval/attention.hpp"
+#include "eval/image_file.hpp"
 
 namespace raygate::app {
 namespace {
@@ -38,12 +38,7 @@ void add_attention(CLI::App& root) {
     namespace fs = std::filesystem;
     const std::vector<eval::AttentionRow> rows = eval::attention_vectors(f->checkpoint);
     const cv::Mat heatmap = eval::attention_heatmap(rows);
-    bool ok = false;
-    try {
-      ok = cv::imwrite(f->out, heatmap);
-    } catch (const cv::Exception&) {
-    }
-    if (!ok) throw std::runtime_error("cannot write " + f->out);
+    eval::write_image(f->out, heatmap);
 
     eval::ProbeOptions po;
     po.l2 = f->l2;
@@ -62,9 +57,7 @@ void add_attention(CLI::App& root) {
                                    {"probes", eval::probes_to_json(probes)},
                                    {"vectors", vectors}};
     const std::string json_path = f->json_out.empty() ? fs::path(f->out).replace_extension(".json").string() : f->json_out;
-    std::ofstream out(json_path);
-    out << report.dump(2) << "\n";
-    if (!out.flush()) throw std::runtime_error("cannot write " + json_path);
+    write_file_atomically(json_path, report.dump(2) + "\n");
     std::printf("%s", eval::probes_to_text(probes).c_str());
     std::printf("wrote %s (%d x %d) and %s\n", f->out.c_str(), heatmap.cols, heatmap.rows, json_path.c_str());
   });

@@ -8,7 +8,7 @@
 #include <map>
 
 #include "app/command.hpp"
-#include "dataset/error_text.hpp"
+#include "base/error_text.hpp"
 #include "train/nn/allocator.hpp"
 #include "train/nn/gemm.hpp"
 

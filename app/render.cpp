@@ -5,10 +5,10 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "app/command.hpp"
+#include "eval/image_file.hpp"
 #include "generator/episode.hpp"
 #include "generator/map_view.hpp"
 #include "generator/renderer.hpp"
@@ -25,16 +25,6 @@ Action parse_action(char c) {
     case 'R': case 'r': return Action::TurnRight;
   }
   throw std::runtime_error(std::string("--step-actions: unknown action '") + c + "' (expected F, L or R)");
-}
-
-void write_png(const std::string& path, const cv::Mat& image) {
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, image);
-  } catch (const cv::Exception&) {
-    ok = false;
-  }
-  if (!ok) throw std::runtime_error("cannot write image '" + path + "'");
 }
 
 struct RenderOptions {
@@ -89,7 +79,7 @@ void run(const RenderOptions& o) {
   if (o.height) config.height = o.height;
   config.validate();
   if (o.all_objects) {
-    write_png(o.out, object_gallery(config, Catalog::standard()));
+    eval::write_image(o.out, object_gallery(config, Catalog::standard()));
     std::printf("wrote %s (all %zu objects)\n", o.out.c_str(), Catalog::standard().objects().size());
     return;
   }
@@ -112,7 +102,7 @@ void run(const RenderOptions& o) {
   std::vector<uint8_t> rgb(renderer.frame_bytes());
   renderer.render(episode, state.pose, rgb.data());
   const cv::Mat frame = frame_to_bgr(rgb.data(), config.width, config.height);
-  if (!o.frame_out.empty()) write_png(o.frame_out, frame);
+  if (!o.frame_out.empty()) eval::write_image(o.frame_out, frame);
 
   const int map_size = o.map_size ? o.map_size : std::max(256, 3 * config.height);
   const cv::Mat map = draw_map(config, episode, state.pose, o.actions.empty() ? nullptr : &trajectory, map_size, catalog);
@@ -120,7 +110,7 @@ void run(const RenderOptions& o) {
                         to_string(split) + ", seed " + std::to_string(o.seed);
   if (!o.actions.empty())
     caption += ", after " + std::to_string(state.steps) + " actions: " + to_string(state.outcome);
-  write_png(o.out, with_caption(side_by_side(frame, map), caption));
+  eval::write_image(o.out, with_caption(side_by_side(frame, map), caption));
   std::printf("wrote %s (%s)\n", o.out.c_str(), catalog.instruction(episode.instruction_id).text.c_str());
 }
 

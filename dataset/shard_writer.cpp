@@ -2,16 +2,15 @@
 // compressed ourselves); the small per-step arrays and the episode table are kept in
 // memory and written at commit, with the checksums.
 #include <fcntl.h>
-#include <stdio.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <cerrno>
-#include <cstring>
+#include <system_error>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
+#include "base/atomic_file.hpp"
 #include "dataset/hdf5_io.hpp"
 #include "dataset/schema.hpp"
 #include "dataset/shard.hpp"
@@ -31,28 +30,6 @@ std::string parent_dir(const std::string& path) {
   const size_t slash = path.find_last_of('/');
   if (slash == std::string::npos) return ".";
   return slash == 0 ? "/" : path.substr(0, slash);
-}
-
-// fsync a file or folder by name; "" when it worked, else the reason.
-std::string sync_path(const std::string& path, bool dir) {
-  const int fd = ::open(path.c_str(), (dir ? O_RDONLY | O_DIRECTORY : O_RDONLY) | O_CLOEXEC);
-  if (fd < 0) return std::strerror(errno);
-  const int rc = ::fsync(fd);
-  const int err = errno;
-  ::close(fd);
-  return rc == 0 ? "" : std::strerror(err);
-}
-
-// rename that never replaces an existing file: renameat2(RENAME_NOREPLACE), or where the
-// file system lacks it, link + unlink (link fails on an existing name too).
-int rename_no_replace(const std::string& from, const std::string& to) {
-#ifdef RENAME_NOREPLACE
-  if (::renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), RENAME_NOREPLACE) == 0) return 0;
-  if (errno != EINVAL && errno != ENOSYS && errno != ENOTSUP) return -1;
-#endif
-  if (::link(from.c_str(), to.c_str()) != 0) return -1;
-  ::unlink(from.c_str());
-  return 0;
 }
 
 uint32_t crc_of(const void* data, size_t bytes) { return crc32(static_cast<const uint8_t*>(data), bytes); }
@@ -277,7 +254,7 @@ ShardWriter::ShardWriter(const std::string& final_path, const ShardMeta& meta, i
   const std::string dir = parent_dir(final_path);
   if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) w.fail("folder " + dir + " does not exist");
   if (exists(final_path)) w.fail("already exists (shards are never overwritten)");
-  m.temp_path = final_path + ".tmp-" + std::to_string(::getpid());
+  m.temp_path = temporary_path(final_path);
   ::unlink(m.temp_path.c_str());  // a dead writer of an earlier process with our pid
   try {
     m.create();
@@ -323,7 +300,13 @@ void ShardWriter::commit() {
   // The flush to disk and the read-back check (from the page cache) overlap; both must pass
   // before the rename.
   std::string sync_error;
-  std::thread flush([&] { sync_error = sync_path(m.temp_path, false); });
+  std::thread flush([&] {
+    try {
+      fsync_file(m.temp_path);
+    } catch (const std::system_error& e) {
+      sync_error = e.code().message();
+    }
+  });
   VerifyReport report;
   try {
     report = verify_shard(m.temp_path, {m.threads, false});
@@ -334,11 +317,13 @@ void ShardWriter::commit() {
   flush.join();
   if (!sync_error.empty()) w.fail("cannot fsync " + m.temp_path + ": " + sync_error);
   if (!report.ok) w.fail("the written file does not verify: " + report.problem);
-  if (rename_no_replace(m.temp_path, m.final_path) != 0)
-    w.fail(errno == EEXIST ? "appeared while writing (shards are never overwritten)"
-                           : std::string("cannot rename the temporary file: ") + std::strerror(errno));
+  try {
+    move_into_place(m.temp_path, m.final_path, /*overwrite=*/false);
+  } catch (const std::system_error& e) {
+    w.fail(e.code() == std::errc::file_exists ? "appeared while writing (shards are never overwritten)"
+                                              : "cannot rename the temporary file: " + e.code().message());
+  }
   m.committed = true;
-  sync_path(parent_dir(m.final_path), true);  // the rename itself durable; best effort
 }
 
 size_t ShardWriter::num_episodes() const { return impl_->episodes.size(); }

@@ -7,8 +7,9 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "eval/image_file.hpp"
 
 namespace raygate::eval {
 namespace {
@@ -184,14 +185,7 @@ cv::Mat plot_lines(const std::vector<Series>& series, const PlotOptions& o) {
 }
 
 void write_plot(const std::string& path, const std::vector<Series>& series, const PlotOptions& options) {
-  cv::Mat img = plot_lines(series, options);
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, img);
-  } catch (const cv::Exception&) {
-    ok = false;
-  }
-  if (!ok) throw std::runtime_error("cannot write plot image " + path);
+  write_image(path, plot_lines(series, options));
 }
 
 }  // namespace raygate::eval

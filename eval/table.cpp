@@ -2,8 +2,6 @@
 // (Markdown in the paper's layout, CSV, JSON, learning-curve PNG).
 #include "eval/table.hpp"
 
-#include <unistd.h>
-
 #include <functional>
 #include <algorithm>
 #include <cmath>
@@ -17,8 +15,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "dataset/atomic_file.hpp"
-#include "dataset/error_text.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error_text.hpp"
 #include "eval/plot.hpp"
 
 namespace raygate::eval {
@@ -303,9 +301,9 @@ json to_json(const TableResult& t) {
 
 void write_table(const std::string& dir, const TableResult& t) {
   fs::create_directories(dir);
-  dataset::write_file_atomically(fs::path(dir) / "accuracy.md", to_markdown(t));
-  dataset::write_file_atomically(fs::path(dir) / "accuracy.csv", to_csv(t));
-  dataset::write_file_atomically(fs::path(dir) / "accuracy.json", to_json(t).dump(2) + "\n");
+  write_file_atomically(fs::path(dir) / "accuracy.md", to_markdown(t));
+  write_file_atomically(fs::path(dir) / "accuracy.csv", to_csv(t));
+  write_file_atomically(fs::path(dir) / "accuracy.json", to_json(t).dump(2) + "\n");
 
   // Colour by row (algorithm and model), marker by mode: twelve curves stay readable.
   std::vector<Series> series;
@@ -327,10 +325,7 @@ void write_table(const std::string& dir, const TableResult& t) {
   }
   PlotOptions o;
   o.title = "MT accuracy after each round: " + t.name;
-  fs::path png = fs::path(dir) / "learning_curve.png";
-  fs::path tmp = fs::path(dir) / ("learning_curve.tmp-" + std::to_string(getpid()) + ".png");
-  write_plot(tmp.string(), series, o);
-  fs::rename(tmp, png);
+  write_plot((fs::path(dir) / "learning_curve.png").string(), series, o);
 }
 
 // ---------------------------------------------------------------------------------------

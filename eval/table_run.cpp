@@ -1,6 +1,5 @@
 // The grid runner of eval/table.hpp: one resumable BC/DAgger run per cell, MT and ZSL at the
 // end, the oracle's row, and the table files rewritten after every cell.
-#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -11,7 +10,8 @@
 #include <optional>
 #include <tuple>
 
-#include "dataset/error_text.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error_text.hpp"
 #include "eval/accuracy.hpp"
 #include "eval/checkpoint_accuracy.hpp"
 #include "eval/table.hpp"
@@ -47,16 +47,7 @@ Score score_of(const AccuracyReport& r) {
   return {static_cast<int>(r.episodes), static_cast<int>(r.successes), r.accuracy, r.ci_low, r.ci_high};
 }
 
-void write_json(const fs::path& path, const json& j) {
-  fs::path tmp = path;
-  tmp += ".tmp-" + std::to_string(getpid());
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << j.dump(2) << "\n";
-    if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
-  }
-  fs::rename(tmp, path);
-}
+void write_json(const fs::path& path, const json& j) { write_file_atomically(path, j.dump(2) + "\n"); }
 
 std::optional<json> read_json_if(const fs::path& path) {
   if (!fs::exists(path)) return std::nullopt;

@@ -3,10 +3,13 @@
 
 #include <filesystem>
 #include <stdexcept>
+#include <system_error>
+#include <utility>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "base/atomic_file.hpp"
+#include "eval/image_file.hpp"
 #include "generator/map_view.hpp"
 
 namespace raygate::eval {
@@ -16,8 +19,16 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 }
 }  // namespace
 
+// The video goes to a temporary sibling ending in .mp4 (OpenCV picks the container by the
+// ending) and is moved over the final name at close.
 struct FrameSink::Writer {
   cv::VideoWriter video;
+  std::string temporary;
+  ~Writer() {
+    video.release();
+    std::error_code ec;
+    if (!temporary.empty()) std::filesystem::remove(temporary, ec);
+  }
 };
 
 std::string png_path_for(const std::string& path) {
@@ -32,9 +43,11 @@ FrameSink::FrameSink(const std::string& path, cv::Size frame_size, double fps, i
   if (columns < 1) throw std::invalid_argument("video strip columns must be at least 1");
   if (ends_with(path, ".mp4")) {
     writer_ = std::make_unique<Writer>();
+    writer_->temporary = temporary_path(path) + ".mp4";
     bool ok = false;
-    try {
-      ok = writer_->video.open(path, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, frame_size, true);
+    try {  // a folder under the name could not be replaced at close
+      ok = !std::filesystem::is_directory(path) &&
+           writer_->video.open(writer_->temporary, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, frame_size, true);
     } catch (const cv::Exception&) {
       ok = false;
     }
@@ -48,9 +61,7 @@ FrameSink::FrameSink(const std::string& path, cv::Size frame_size, double fps, i
   }
 }
 
-FrameSink::~FrameSink() {
-  if (writer_) writer_->video.release();
-}
+FrameSink::~FrameSink() = default;
 
 void FrameSink::add(const cv::Mat& frame) {
   if (closed_) throw std::logic_error("video " + path_ + " is already closed");
@@ -68,8 +79,10 @@ VideoResult FrameSink::close() {
   VideoResult r{path_, writer_ ? "mp4" : "png", frames_, fell_back_};
   if (writer_) {
     writer_->video.release();
+    const std::string temporary = std::exchange(writer_->temporary, "");
     writer_.reset();
-    if (!std::filesystem::exists(path_)) throw std::runtime_error("cannot write video " + path_);
+    if (!std::filesystem::exists(temporary)) throw std::runtime_error("cannot write video " + path_);
+    commit_file(temporary, path_);
     return r;
   }
   if (strip_.empty()) throw std::runtime_error("video " + path_ + ": no frames to write");
@@ -80,13 +93,7 @@ VideoResult FrameSink::close() {
     int c = static_cast<int>(i) % cols, row = static_cast<int>(i) / cols;
     strip_[i].copyTo(canvas(cv::Rect(c * size_.width, row * size_.height, size_.width, size_.height)));
   }
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path_, canvas);
-  } catch (const cv::Exception&) {
-    ok = false;
-  }
-  if (!ok) throw std::runtime_error("cannot write video strip " + path_);
+  write_image(path_, canvas);
   strip_.clear();
   return r;
 }

@@ -5,7 +5,7 @@
 #include <stdexcept>
 
 #include "data/embedded.hpp"
-#include "dataset/error_text.hpp"
+#include "base/error_text.hpp"
 
 namespace raygate {
 namespace {

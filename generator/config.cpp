@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "dataset/error_text.hpp"
+#include "base/error_text.hpp"
 
 namespace raygate {
 namespace {

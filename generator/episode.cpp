@@ -4,7 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "dataset/error_text.hpp"
+#include "base/error_text.hpp"
 #include "generator/random.hpp"
 
 namespace raygate {

@@ -6,7 +6,7 @@ foreach(src ${test_sources})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE raygate_bench raygate_eval raygate_train raygate_oracle
-                        raygate_generator raygate_dataset GTest::gtest GTest::gtest_main)
+                        raygate_generator raygate_dataset raygate_base GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE RAYGATE_BINARY="$<TARGET_FILE:raygate>"
                              RAYGATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(${name} raygate)

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "dataset/error_text.hpp"
+#include "base/error_text.hpp"
 #include "eval/table.hpp"
 #include "generator/config.hpp"
 #include "generator/episode.hpp"

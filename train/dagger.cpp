@@ -10,7 +10,7 @@
 #include <memory>
 #include <stdexcept>
 
-#include "dataset/atomic_file.hpp"
+#include "base/atomic_file.hpp"
 #include "dataset/shard.hpp"
 #include "generator/recorder.hpp"
 #include "generator/seeds.hpp"
@@ -64,8 +64,8 @@ void write_state(const DaggerOptions& o, const std::vector<RoundRecord>& rounds,
   for (const RoundRecord& r : rounds) records.push_back(to_json(r));
   json state = {{"format", kStateFormat}, {"options", o.to_json()}, {"rounds", records}, {"finished", finished}};
   // curve.json first: once state.json lists a round, the curve has it too.
-  dataset::write_file_atomically(fs::path(o.out_dir) / "curve.json", curve_json(rounds).dump(2) + "\n");
-  dataset::write_file_atomically(state_path(o.out_dir), state.dump(2) + "\n");
+  write_file_atomically(fs::path(o.out_dir) / "curve.json", curve_json(rounds).dump(2) + "\n");
+  write_file_atomically(state_path(o.out_dir), state.dump(2) + "\n");
 }
 
 // Copies round 1 (shard, then checkpoint) from the BC run `o.first_round_from` when that run
@@ -96,8 +96,8 @@ std::string copy_bc_first_round(const DaggerOptions& o, const std::string& shard
   const std::string gemm = nn::gemm_backend_name(nn::gemm_backend());
   if (trained.value("gemm", std::string("eigen")) != gemm) return "it trained with another GEMM kernel than " + gemm;
   // Shard first: a kill between the two leaves a run that trains round 1 from the shard.
-  dataset::copy_file_atomically(bc_shard, shard);
-  dataset::copy_file_atomically(bc_checkpoint, checkpoint);
+  copy_file_atomically(bc_shard, shard);
+  copy_file_atomically(bc_checkpoint, checkpoint);
   return "";
 }
 
@@ -337,8 +337,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
         rec.val_accuracy = tr.epochs.back().val_accuracy;
         rec.samples_per_second = tr.epochs.back().samples_per_second;
       }
-      fs::rename(partial, rec.checkpoint);
-      dataset::sync_folder(run_dir);
+      move_into_place(partial, rec.checkpoint);  // the trainer fsynced it
     } else {
       const Checkpoint header = load_checkpoint_header(rec.checkpoint);
       const json state = json::parse(header.trainer_state_json, nullptr, false);
@@ -364,12 +363,12 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
 
     // 5. The round is durable.
     result.rounds.push_back(rec);
-    if (r == o.rounds) dataset::copy_file_atomically(rec.checkpoint, final_path);
+    if (r == o.rounds) copy_file_atomically(rec.checkpoint, final_path);
     write_state(o, result.rounds, r == o.rounds);
     say(o.progress, head + ": done in " + fixed(rec.seconds, 1) + " s");
   }
   if (o.rounds == result.resumed_from && !fs::exists(final_path)) {  // killed between state and copy
-    dataset::copy_file_atomically(result.rounds.back().checkpoint, final_path);
+    copy_file_atomically(result.rounds.back().checkpoint, final_path);
     write_state(o, result.rounds, true);
   }
   result.final_checkpoint = final_path;

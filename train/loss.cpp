@@ -3,7 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "dataset/error_text.hpp"
+#include "base/error_text.hpp"
 
 namespace raygate::train {
 

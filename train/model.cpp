@@ -8,7 +8,7 @@
 
 #include <omp.h>
 
-#include "dataset/error_text.hpp"
+#include "base/error_text.hpp"
 #include "generator/random.hpp"
 #include "train/nn/chunks.hpp"
 #include "train/nn/concat.hpp"
