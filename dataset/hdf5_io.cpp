@@ -30,6 +30,7 @@ bool type_matches(hid_t type, Dtype want) {
     case Dtype::U32: return cls == H5T_INTEGER && size == 4 && H5Tget_sign(type) == H5T_SGN_NONE;
     case Dtype::U64: return cls == H5T_INTEGER && size == 8 && H5Tget_sign(type) == H5T_SGN_NONE;
     case Dtype::I32: return cls == H5T_INTEGER && size == 4 && H5Tget_sign(type) == H5T_SGN_2;
+    case Dtype::I64: return cls == H5T_INTEGER && size == 8 && H5Tget_sign(type) == H5T_SGN_2;
     case Dtype::F32: return cls == H5T_FLOAT && size == 4;
     case Dtype::String: return cls == H5T_STRING && H5Tis_variable_str(type) == 0;
   }
@@ -48,11 +49,13 @@ std::string shape_string(const std::vector<int64_t>& dims) {
   return s + "]";
 }
 
-// Chunked + deflate creation properties for an array of dims (contiguous when empty).
-Id array_creation(const std::vector<hsize_t>& dims, size_t element_bytes, const Where& w) {
+// Creation properties for an array of dims: chunked + deflate when compressed (contiguous
+// when empty or a scalar).
+Id array_creation(const std::vector<hsize_t>& dims, size_t element_bytes, Storage storage, const Where& w) {
   Id dcpl = w.check(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "cannot create dataset properties");
+  if (storage == Storage::Contiguous) return dcpl;
   w.check(H5Pset_obj_track_times(dcpl.get(), false), "cannot turn off timestamps");
-  const bool empty = std::any_of(dims.begin(), dims.end(), [](hsize_t d) { return d == 0; });
+  const bool empty = dims.empty() || std::any_of(dims.begin(), dims.end(), [](hsize_t d) { return d == 0; });
   if (empty) return dcpl;
   size_t row_bytes = element_bytes;
   for (size_t i = 1; i < dims.size(); ++i) row_bytes *= dims[i];
@@ -65,6 +68,12 @@ Id array_creation(const std::vector<hsize_t>& dims, size_t element_bytes, const 
   return dcpl;
 }
 
+// A dataspace of dims; a scalar when dims is empty.
+Id dataspace(const std::vector<hsize_t>& dims, const std::string& name, const Where& w) {
+  return w.check(dims.empty() ? H5Screate(H5S_SCALAR) : H5Screate_simple(int(dims.size()), dims.data(), nullptr),
+                 H5Sclose, "cannot create the dataspace of " + name);
+}
+
 Id open_attribute(hid_t obj, const std::string& name, const Where& w) {
   const htri_t exists = H5Aexists(obj, name.c_str());
   if (exists == 0) w.fail("attribute '" + name + "' is missing");
@@ -73,6 +82,15 @@ Id open_attribute(hid_t obj, const std::string& name, const Where& w) {
   Id space = w.check(H5Aget_space(attr.get()), H5Sclose, "cannot read attribute '" + name + "'");
   if (H5Sget_simple_extent_npoints(space.get()) != 1) w.fail("attribute '" + name + "' is not a single value");
   return attr;
+}
+
+// Reads an integer attribute of any integer type into `out`, converted to `memory`.
+void read_integer_attribute(hid_t obj, const std::string& name, hid_t memory, void* out, const Where& w) {
+  Id attr = open_attribute(obj, name, w);
+  Id type = w.check(H5Aget_type(attr.get()), H5Tclose, "cannot read attribute '" + name + "'");
+  if (H5Tget_class(type.get()) != H5T_INTEGER)
+    w.fail("attribute '" + name + "' has type " + describe_type(type.get()) + ", expected an integer");
+  w.check(H5Aread(attr.get(), memory, out), "cannot read attribute '" + name + "'");
 }
 
 }  // namespace
@@ -116,6 +134,7 @@ const char* to_string(Dtype t) {
     case Dtype::U32: return "uint32";
     case Dtype::U64: return "uint64";
     case Dtype::I32: return "int32";
+    case Dtype::I64: return "int64";
     case Dtype::F32: return "float32";
     case Dtype::String: return "fixed-length string";
   }
@@ -129,6 +148,7 @@ hid_t file_type(Dtype t) {
     case Dtype::U32: return H5T_STD_U32LE;
     case Dtype::U64: return H5T_STD_U64LE;
     case Dtype::I32: return H5T_STD_I32LE;
+    case Dtype::I64: return H5T_STD_I64LE;
     case Dtype::F32: return H5T_IEEE_F32LE;
     case Dtype::String: break;
   }
@@ -142,6 +162,7 @@ hid_t memory_type(Dtype t) {
     case Dtype::U32: return H5T_NATIVE_UINT32;
     case Dtype::U64: return H5T_NATIVE_UINT64;
     case Dtype::I32: return H5T_NATIVE_INT32;
+    case Dtype::I64: return H5T_NATIVE_INT64;
     case Dtype::F32: return H5T_NATIVE_FLOAT;
     case Dtype::String: break;
   }
@@ -173,12 +194,18 @@ Id group_creation(const Where& w) {
   return gcpl;
 }
 
+Id intermediate_groups(const Where& w) {
+  Id lcpl = w.check(H5Pcreate(H5P_LINK_CREATE), H5Pclose, "cannot create link properties");
+  w.check(H5Pset_create_intermediate_group(lcpl.get(), 1), "cannot set intermediate group creation");
+  return lcpl;
+}
+
 void write_array(hid_t parent, const std::string& name, Dtype type, const std::vector<hsize_t>& dims,
-                 const void* data, const Where& w) {
-  Id space = w.check(H5Screate_simple(int(dims.size()), dims.data(), nullptr), H5Sclose,
-                     "cannot create the dataspace of " + name);
-  Id dcpl = array_creation(dims, H5Tget_size(file_type(type)), w);
-  Id dset = w.check(H5Dcreate2(parent, name.c_str(), file_type(type), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+                 const void* data, const Where& w, Storage storage) {
+  Id space = dataspace(dims, name, w);
+  Id dcpl = array_creation(dims, H5Tget_size(file_type(type)), storage, w);
+  Id lcpl = intermediate_groups(w);
+  Id dset = w.check(H5Dcreate2(parent, name.c_str(), file_type(type), space.get(), lcpl.get(), dcpl.get(), H5P_DEFAULT),
                     H5Dclose, "cannot create dataset " + name);
   if (H5Sget_simple_extent_npoints(space.get()) > 0)
     w.check(H5Dwrite(dset.get(), memory_type(type), H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "cannot write " + name);
@@ -201,7 +228,7 @@ std::vector<uint8_t> write_strings(hid_t parent, const std::string& name, const 
   w.check(H5Tset_cset(type.get(), H5T_CSET_ASCII), "cannot set a string type's character set");
   const std::vector<hsize_t> dims{values.size()};
   Id space = w.check(H5Screate_simple(1, dims.data(), nullptr), H5Sclose, "cannot create the dataspace of " + name);
-  Id dcpl = array_creation(dims, width, w);
+  Id dcpl = array_creation(dims, width, Storage::Compressed, w);
   Id dset = w.check(H5Dcreate2(parent, name.c_str(), type.get(), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
                     H5Dclose, "cannot create dataset " + name);
   if (!values.empty())
@@ -279,10 +306,27 @@ void write_attribute(hid_t obj, const std::string& name, int64_t value, Dtype ty
   w.check(H5Awrite(attr.get(), H5T_NATIVE_INT64, &value), "cannot write attribute '" + name + "'");
 }
 
-void write_attribute(hid_t obj, const std::string& name, const std::string& value, const Where& w) {
+void write_attribute(hid_t obj, const std::string& name, uint64_t value, const Where& w) {
+  Id space = w.check(H5Screate(H5S_SCALAR), H5Sclose, "cannot create a dataspace");
+  Id attr = w.check(H5Acreate2(obj, name.c_str(), H5T_STD_U64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+                    "cannot create attribute '" + name + "'");
+  w.check(H5Awrite(attr.get(), H5T_NATIVE_UINT64, &value), "cannot write attribute '" + name + "'");
+}
+
+void write_attribute(hid_t obj, const std::string& name, const std::string& value, const Where& w, Text text) {
+  Id type = w.check(H5Tcopy(H5T_C_S1), H5Tclose, "cannot create a string type");
+  if (text == Text::Variable) {
+    w.check(H5Tset_size(type.get(), H5T_VARIABLE), "cannot size a string type");
+    w.check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "cannot set a string type's character set");
+    Id space = w.check(H5Screate(H5S_SCALAR), H5Sclose, "cannot create a dataspace");
+    Id attr = w.check(H5Acreate2(obj, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+                      "cannot create attribute '" + name + "'");
+    const char* p = value.c_str();
+    w.check(H5Awrite(attr.get(), type.get(), &p), "cannot write attribute '" + name + "'");
+    return;
+  }
   // Fixed length, so the text sits inside the object header and its checksum (a
   // variable-length string would live in the unchecksummed global heap).
-  Id type = w.check(H5Tcopy(H5T_C_S1), H5Tclose, "cannot create a string type");
   w.check(H5Tset_size(type.get(), std::max<size_t>(1, value.size())), "cannot size a string type");
   w.check(H5Tset_strpad(type.get(), H5T_STR_NULLPAD), "cannot pad a string type");
   w.check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "cannot set a string type's character set");
@@ -301,12 +345,14 @@ bool has_attribute(hid_t obj, const std::string& name, const Where& w) {
 }
 
 int64_t read_int_attribute(hid_t obj, const std::string& name, const Where& w) {
-  Id attr = open_attribute(obj, name, w);
-  Id type = w.check(H5Aget_type(attr.get()), H5Tclose, "cannot read attribute '" + name + "'");
-  if (H5Tget_class(type.get()) != H5T_INTEGER)
-    w.fail("attribute '" + name + "' has type " + describe_type(type.get()) + ", expected an integer");
   int64_t value = 0;
-  w.check(H5Aread(attr.get(), H5T_NATIVE_INT64, &value), "cannot read attribute '" + name + "'");
+  read_integer_attribute(obj, name, H5T_NATIVE_INT64, &value, w);
+  return value;
+}
+
+uint64_t read_uint64_attribute(hid_t obj, const std::string& name, const Where& w) {
+  uint64_t value = 0;
+  read_integer_attribute(obj, name, H5T_NATIVE_UINT64, &value, w);
   return value;
 }
 
@@ -318,6 +364,7 @@ std::string read_string_attribute(hid_t obj, const std::string& name, const Wher
   if (H5Tis_variable_str(type.get()) > 0) {  // e.g. set from h5py
     Id mtype = w.check(H5Tcopy(H5T_C_S1), H5Tclose, "cannot create a string type");
     w.check(H5Tset_size(mtype.get(), H5T_VARIABLE), "cannot size a string type");
+    w.check(H5Tset_cset(mtype.get(), H5Tget_cset(type.get())), "cannot set a string type's character set");
     char* text = nullptr;
     w.check(H5Aread(attr.get(), mtype.get(), &text), "cannot read attribute '" + name + "'");
     std::string value = text ? text : "";

@@ -1,7 +1,8 @@
 #pragma once
-// A thin layer over the HDF5 C API for the shard code: owned identifiers, HDF5 kept quiet
-// (its error stack is never printed), and every failure turned into a DatasetError that
-// names the file and what failed. Typed helpers write and check arrays and attributes.
+// The one thin layer over the HDF5 C API, for shards, checkpoints and predictions: owned
+// identifiers, HDF5 kept quiet (its error stack is never printed), and every failed call
+// turned into a DatasetError that names the file and what failed. Typed helpers write and
+// check arrays and attributes; dataset/hdf5_file.hpp opens whole files by path on top.
 #include <hdf5.h>
 
 #include <cstdint>
@@ -70,7 +71,7 @@ struct Where {
 std::string last_error();
 
 // Element types of the schema.
-enum class Dtype { U8, U16, U32, U64, I32, F32, String };
+enum class Dtype { U8, U16, U32, U64, I32, I64, F32, String };
 const char* to_string(Dtype t);
 template <typename T>
 constexpr Dtype dtype_of();
@@ -79,6 +80,7 @@ template <> constexpr Dtype dtype_of<uint16_t>() { return Dtype::U16; }
 template <> constexpr Dtype dtype_of<uint32_t>() { return Dtype::U32; }
 template <> constexpr Dtype dtype_of<uint64_t>() { return Dtype::U64; }
 template <> constexpr Dtype dtype_of<int32_t>() { return Dtype::I32; }
+template <> constexpr Dtype dtype_of<int64_t>() { return Dtype::I64; }
 template <> constexpr Dtype dtype_of<float>() { return Dtype::F32; }
 hid_t file_type(Dtype t);    // little-endian standard type (not for String)
 hid_t memory_type(Dtype t);  // native type (not for String)
@@ -88,10 +90,17 @@ std::string describe_type(hid_t type);
 // Property lists used for every object: no timestamps (identical inputs give identical
 // files), links and attributes kept compact inside checksummed object headers.
 Id group_creation(const Where& w);
+// Link creation that makes the missing groups on the way ("optimizer/square_avg/fc.bias").
+Id intermediate_groups(const Where& w);
 
-// Creates a chunked, deflate-compressed dataset of `dims` and writes `data` (C order).
+// How an array is stored: chunked and deflate-compressed without timestamps (shards), or
+// contiguous with HDF5's defaults (checkpoints: read whole, noise-like floats).
+enum class Storage { Compressed, Contiguous };
+
+// Creates a dataset of `dims` (a scalar when empty; missing groups on the way to `name` are
+// created) and writes `data` (C order).
 void write_array(hid_t parent, const std::string& name, Dtype type, const std::vector<hsize_t>& dims,
-                 const void* data, const Where& w);
+                 const void* data, const Where& w, Storage storage = Storage::Compressed);
 // Fixed-length, NUL-padded ASCII strings (width = the longest, at least 1). Returns the
 // bytes written (rows * width), over which the checksum is taken.
 std::vector<uint8_t> write_strings(hid_t parent, const std::string& name, const std::vector<std::string>& values,
@@ -110,11 +119,18 @@ std::vector<uint8_t> read_string_bytes(hid_t dset, const std::string& path, size
                                        const Where& w);
 std::vector<std::string> split_strings(const std::vector<uint8_t>& bytes, size_t rows, size_t width);
 
-// Scalar attributes.
+// How a string attribute is stored: fixed length, inside the checksummed object header
+// (shards), or variable length, which h5py reads as str rather than bytes (checkpoints).
+enum class Text { Fixed, Variable };
+
+// Scalar attributes. Integers are written from int64 into `type`; a uint64 from uint64.
 void write_attribute(hid_t obj, const std::string& name, int64_t value, Dtype type, const Where& w);
-void write_attribute(hid_t obj, const std::string& name, const std::string& value, const Where& w);
+void write_attribute(hid_t obj, const std::string& name, uint64_t value, const Where& w);
+void write_attribute(hid_t obj, const std::string& name, const std::string& value, const Where& w,
+                     Text text = Text::Fixed);
 bool has_attribute(hid_t obj, const std::string& name, const Where& w);
 int64_t read_int_attribute(hid_t obj, const std::string& name, const Where& w);
+uint64_t read_uint64_attribute(hid_t obj, const std::string& name, const Where& w);
 std::string read_string_attribute(hid_t obj, const std::string& name, const Where& w);
 
 }  // namespace raygate::dataset::h5

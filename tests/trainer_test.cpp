@@ -18,11 +18,11 @@
 #include <nlohmann/json.hpp>
 #include "tests/scratch_test.hpp"
 #include "bench/train_memory_bench.hpp"
+#include "dataset/hdf5_file.hpp"
 #include "generator/catalog.hpp"
 #include "generator/episode.hpp"
 #include "train/batches.hpp"
 #include "train/checkpoint.hpp"
-#include "train/hdf5_handle.hpp"
 #include "train/learned_policy.hpp"
 #include "train/model_state.hpp"
 #include "train/predict.hpp"
@@ -32,6 +32,7 @@ namespace raygate::train {
 namespace {
 
 namespace fs = std::filesystem;
+namespace h5 = dataset::h5;
 
 constexpr int kH = 48, kW = 64;
 

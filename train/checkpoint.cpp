@@ -11,10 +11,13 @@
 
 #include <nlohmann/json.hpp>
 
-#include "train/hdf5_handle.hpp"
+#include "base/atomic_file.hpp"
+#include "dataset/hdf5_file.hpp"
 
 namespace raygate::train {
 namespace {
+
+namespace h5 = dataset::h5;
 
 // FNV-1a over the tensor's bytes: detects a flipped bit in a stored tensor.
 uint64_t checksum(const std::vector<float>& v) {
@@ -37,7 +40,7 @@ void write_tensor(const h5::File& f, const std::string& dataset, const NamedTens
   if (t.values.size() != t.size())
     f.fail("tensor " + t.name + " has " + std::to_string(t.values.size()) + " values for shape " + shape_text(t.shape));
   f.write_float(dataset, t.shape, t.values.data());
-  h5::Handle ds(H5Dopen2(f.id(), dataset.c_str(), H5P_DEFAULT));
+  const h5::Id ds = f.open_dataset(dataset);
   f.write_uint64_attr(ds.get(), "fnv1a64", checksum(t.values));
 }
 
@@ -45,7 +48,7 @@ NamedTensor read_tensor(const h5::File& f, const std::string& dataset, const std
   NamedTensor t;
   t.name = name;
   t.values = f.read_float(dataset, &t.shape);
-  h5::Handle ds(H5Dopen2(f.id(), dataset.c_str(), H5P_DEFAULT));
+  const h5::Id ds = f.open_dataset(dataset);
   if (f.has_attr(ds.get(), "fnv1a64") && f.read_uint64_attr(ds.get(), "fnv1a64") != checksum(t.values))
     f.fail("tensor " + dataset + " fails its checksum (the file is corrupt)");
   return t;
@@ -72,8 +75,7 @@ void write_all(const h5::File& f, const Checkpoint& c) {
     order.push_back(t.name);
   }
   f.write_string_attr(root, "parameter_order", order.dump());
-  h5::Handle group(H5Gcreate2(root, "optimizer", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-  if (!group.valid()) f.fail("cannot create group /optimizer");
+  const h5::Id group = f.create_group("optimizer");
   f.write_string_attr(group.get(), "state", c.optimizer_json);
   for (const auto& [kind, tensors] : c.optimizer)
     for (const auto& t : tensors) write_tensor(f, dataset_path("optimizer/" + kind, t.name), t);
@@ -121,7 +123,7 @@ Checkpoint read_all(const h5::File& f) {
   }
   for (const auto& name : names) c.parameters.push_back(read_tensor(f, name, name));
   if (f.exists("optimizer")) {
-    h5::Handle group(H5Gopen2(f.id(), "optimizer", H5P_DEFAULT));
+    const h5::Id group = f.open_group("optimizer");
     if (f.has_attr(group.get(), "state")) c.optimizer_json = f.read_string_attr(group.get(), "state");
     if (!nlohmann::json::accept(c.optimizer_json)) f.fail("attribute /optimizer/state is not valid JSON");
     for (const auto& kind : f.group_names("optimizer")) {
@@ -178,17 +180,14 @@ void remove_stale_temporaries(const std::string& path) {
 
 void save_checkpoint(const std::string& path, const Checkpoint& ckpt) {
   remove_stale_temporaries(path);
-  const std::string tmp = h5::temporary_path(path);
+  const std::string tmp = temporary_path(path);
   try {
-    {
-      h5::File f = h5::File::create(tmp);
+    replace_file(path, [&](const std::string& temporary) {
+      h5::File f = h5::File::create(temporary);
       write_all(f, ckpt);
       f.close();
-    }
-    h5::fsync_file(tmp);
-    h5::rename_over(tmp, path);
+    });
   } catch (const std::exception& e) {
-    std::remove(tmp.c_str());
     // Name the final path: that is the file the user asked for.
     std::string msg = e.what();
     if (msg.rfind(tmp, 0) == 0) msg = path + msg.substr(tmp.size());

@@ -8,9 +8,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "base/atomic_file.hpp"
+#include "dataset/hdf5_file.hpp"
 #include "train/batches.hpp"
 #include "train/checkpoint.hpp"
-#include "train/hdf5_handle.hpp"
 #include "train/learned_policy.hpp"
 #include "train/model_state.hpp"
 #include "train/nn/threads.hpp"
@@ -38,9 +39,9 @@ PredictResult predict(const PredictOptions& o) {
   result.states = n;
   result.shards = data.shards().size();
   result.model_kind = ckpt.model_kind;
-  const std::string tmp = h5::temporary_path(o.out);
-  try {
-    h5::File f = h5::File::create(tmp);
+  size_t correct = 0;
+  replace_file(o.out, [&](const std::string& temporary) {
+    dataset::h5::File f = dataset::h5::File::create(temporary);
     f.create_float("probabilities", {n, static_cast<uint64_t>(classes)});
     if (ga) f.create_float("attention", {n, static_cast<uint64_t>(gates)});
     f.create_int32("shard", {n});
@@ -51,7 +52,6 @@ PredictResult predict(const PredictOptions& o) {
     BatchStream stream(data, data.all_states(), o.batch, /*prefetch=*/true);
     Batch b;
     uint64_t first = 0;
-    size_t correct = 0;
     std::vector<int32_t> shard, row, prediction, oracle;
     while (stream.next(b)) {
       model.forward(b.images.data(), b.tokens, b.layout, b.previous.data());
@@ -86,13 +86,8 @@ PredictResult predict(const PredictOptions& o) {
     f.write_int_attr(f.id(), "states", static_cast<int64_t>(n));
     f.write_string_attr(f.id(), "tool_version", RAYGATE_VERSION);
     f.close();
-    h5::fsync_file(tmp);
-    h5::rename_over(tmp, o.out);
-    result.accuracy = n ? static_cast<double>(correct) / static_cast<double>(n) : 0;
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
-  }
+  });
+  result.accuracy = n ? static_cast<double>(correct) / static_cast<double>(n) : 0;
   if (o.progress)
     std::fprintf(stderr, "%spredict: %zu states from %zu shards, action accuracy %.4f -> %s\n", isatty(2) ? "\r\033[K" : "",
                  result.states, result.shards, result.accuracy, o.out.c_str());
