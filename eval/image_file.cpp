@@ -19,7 +19,9 @@ void write_image(const std::string& path, const cv::Mat& image) {
   } catch (const cv::Exception&) {
     ok = false;
   }
-  if (!ok) throw std::runtime_error("cannot write image " + path + ": cannot encode it as " + (ending.empty() ? "(no ending)" : ending));
+  if (!ok)
+    throw std::runtime_error("cannot write image " + path + ": cannot encode it as " +
+                             (ending.empty() ? "(no ending)" : ending));
   write_file_atomically(path, std::string(bytes.begin(), bytes.end()));
 }
 
