@@ -10,7 +10,7 @@
 #include <set>
 #include <stdexcept>
 
-#include "dataset/error_text.hpp"
+#include "base/error_text.hpp"
 
 namespace raygate::eval {
 using nlohmann::json;

@@ -281,7 +281,9 @@ TEST_F(TrainerTest, ACheckpointOfTheEarlierSchemaResumes) {
 #else
   const bool same_kernel = false;
 #endif
-  if (same_kernel) EXPECT_EQ(worst, 0.0) << "the fixture's kernel: the same bits";
+  if (same_kernel) {
+    EXPECT_EQ(worst, 0.0) << "the fixture's kernel: the same bits";
+  }
   EXPECT_LT(worst, 1e-3) << "float rounding apart, the same run";
 }
 
