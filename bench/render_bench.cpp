@@ -15,6 +15,7 @@
 
 #include "generator/episode.hpp"
 #include "generator/random.hpp"
+#include "generator/render_kernels.hpp"
 #include "generator/renderer.hpp"
 #include "generator/seeds.hpp"
 
@@ -71,6 +72,7 @@ RenderBenchReport run_render_bench(const RenderBenchOptions& o) {
   RenderBenchReport r;
   r.options = o;
   r.frame_bytes = renderer.frame_bytes();
+  r.kernels = renderer.kernels().name;
   r.threads = o.threads;
 
   // Warm up: caches, sprite cache, clocks.
@@ -159,6 +161,7 @@ std::string to_json(const RenderBenchReport& r) {
   nlohmann::json j{{"width", r.options.width},
                    {"height", r.options.height},
                    {"frame_bytes", r.frame_bytes},
+                   {"kernels", r.kernels},
                    {"frames", r.frames},
                    {"cpu_seconds", r.seconds},
                    {"frames_per_second", r.frames_per_second},
@@ -182,11 +185,11 @@ std::string to_json(const RenderBenchReport& r) {
 std::string to_text(const RenderBenchReport& r) {
   char buf[1024];
   int n = std::snprintf(buf, sizeof buf,
-                        "render %dx%d (%zu bytes/frame), %ld frames over %d varied views, one thread:\n"
+                        "render %dx%d (%zu bytes/frame), %s kernels, %ld frames over %d varied views, one thread:\n"
                         "  renderer  %10.0f frames/s per core  (%.2f GB/s written; wall clock %.0f, best batch %.0f)\n"
                         "  memset    %10.0f frames/s per core  (%.2f GB/s; wall clock %.0f, best batch %.0f)\n"
                         "  ratio to memset: %.3f\n",
-                        r.options.width, r.options.height, r.frame_bytes, r.frames, r.options.poses,
+                        r.options.width, r.options.height, r.frame_bytes, r.kernels.c_str(), r.frames, r.options.poses,
                         r.frames_per_second, r.frames_per_second * r.frame_bytes / 1e9, r.wall_frames_per_second,
                         r.best_batch_frames_per_second, r.memset_frames_per_second,
                         r.memset_frames_per_second * r.frame_bytes / 1e9, r.wall_memset_frames_per_second,

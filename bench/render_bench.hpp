@@ -32,6 +32,7 @@ struct RenderBenchReport {
   double best_batch_frames_per_second = 0;  // fastest batch by wall clock (least disturbed)
   double best_batch_memset_frames_per_second = 0;
   size_t frame_bytes = 0;
+  std::string kernels;                      // the renderer's kernel set (RAYGATE_RENDER_KERNELS forces one)
   int threads = 1;
   double threaded_frames_per_second = 0;    // all threads together, per wall second (threads > 1)
 };

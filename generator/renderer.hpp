@@ -10,9 +10,14 @@
 
 namespace raygate {
 
+struct RenderKernels;  // generator/render_kernels.hpp
+
 class Renderer {
  public:
+  // Draws with render_kernels(): the fastest kernel set this CPU runs.
   explicit Renderer(const EnvConfig& config, const Catalog& catalog = Catalog::standard());
+  // Draws with the given kernel set (tests and benchmarks compare them).
+  Renderer(const EnvConfig& config, const RenderKernels& kernels, const Catalog& catalog = Catalog::standard());
   ~Renderer();
   Renderer(Renderer&&) noexcept;
 
@@ -23,6 +28,7 @@ class Renderer {
   int width() const;
   int height() const;
   size_t frame_bytes() const { return static_cast<size_t>(width()) * height() * 3; }
+  const RenderKernels& kernels() const;  // the set it draws with
 
  private:
   struct Impl;

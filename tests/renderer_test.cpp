@@ -1,6 +1,6 @@
-// The raycaster: frame size and determinism, the two kernel paths agree, sprite sizes follow
-// the catalog's size order, shapes and colours are distinct, depth tests, the camera turns,
-// the map view, and the `raygate render` command end to end.
+// The raycaster: frame size and determinism, every kernel set draws the same bytes, sprite
+// sizes follow the catalog's size order, shapes and colours are distinct, depth tests, the
+// camera turns, the map view, and the `raygate render` command end to end.
 #include <gtest/gtest.h>
 
 #include <omp.h>
@@ -21,6 +21,7 @@
 
 #include "generator/map_view.hpp"
 #include "generator/random.hpp"
+#include "generator/render_kernels.hpp"
 #include "generator/renderer.hpp"
 #include "generator/seeds.hpp"
 #include "generator/sprites.hpp"
@@ -120,23 +121,72 @@ TEST(Renderer, DeterministicAcrossCallsRenderersAndThreads) {
   EXPECT_EQ(serial, parallel);
 }
 
-TEST(Renderer, PlainAndVectorKernelsGiveTheSameBytes) {
+// Views that reach every kernel path: every mode at its start pose and at random poses;
+// objects just past the near plane, across the room and half off screen; walls at grazing
+// angles, axis-aligned headings, a corner, a wall underfoot and poses far outside the room.
+std::vector<std::pair<Episode, Pose>> kernel_views(const EnvConfig& c) {
+  std::vector<std::pair<Episode, Pose>> views;
+  Random rng(3);
+  for (int i = 0; i < 60; ++i) {
+    const Episode e = make_episode(c, static_cast<Mode>(i % 3), Split::Train, episode_seed(SeedStream::Train, 2, i));
+    views.push_back({e, i % 2 ? e.start : Pose{rng.uniform(20, 364), rng.uniform(20, 364), rng.uniform(-kPi, kPi)}});
+  }
+  for (int id = 0; id < static_cast<int>(Catalog::standard().objects().size()); ++id)
+    for (double d : {1.2, 6.0, 40.0, 270.0}) views.push_back({lone(id, kPose.x + d, kPose.y + d / 3), kPose});
+  const Episode e = make_episode(c, Mode::Hard, Split::Train, episode_seed(SeedStream::Train, 7, 0));
+  const double S = c.room_size;
+  for (const Pose& p : {Pose{S - 1, 20, kPi / 2 - 1e-9}, Pose{1, 300, -kPi / 2 + 1e-6}, Pose{20, 0.5, 1e-7},
+                        Pose{192, 192, 0}, Pose{192, 192, kPi / 2}, Pose{192, 192, kPi}, Pose{0, 0, 0.3},
+                        Pose{S, 100, kPi}, Pose{-1e7, 5e6, 1.0}, Pose{192, 192, 1e6}})
+    views.push_back({e, p});
+  return views;
+}
+
+TEST(Renderer, EveryKernelSetGivesThePlainSetsBytes) {
+  const RenderKernels* plain = render_kernels_named("plain");
+  ASSERT_NE(plain, nullptr);
+  std::vector<const RenderKernels*> vector_sets;
+  for (const char* name : {"avx2", "avx512"})
+    if (const RenderKernels* k = render_kernels_named(name)) vector_sets.push_back(k);
+  // Every machine raygate runs on has AVX2: a comparison with no vector set would prove nothing.
+  ASSERT_FALSE(vector_sets.empty()) << "this CPU runs no vector kernel set";
   // 64 x 36 reaches the coarsest sprite levels (more than 2 texels per column: the gather path).
   for (auto [w, h] : {std::pair{300, 168}, std::pair{123, 77}, std::pair{64, 36}}) {
     EnvConfig c;
     c.width = w;
     c.height = h;
-    const Renderer fast(c);
-    setenv("RAYGATE_RENDER_PLAIN", "1", 1);
-    const Renderer plain(c);
-    unsetenv("RAYGATE_RENDER_PLAIN");
-    Random rng(3);
-    for (int i = 0; i < 60; ++i) {
-      const Episode e = make_episode(c, static_cast<Mode>(i % 3), Split::Train, episode_seed(SeedStream::Train, 2, i));
-      Pose p = i % 2 ? e.start : Pose{rng.uniform(20, 364), rng.uniform(20, 364), rng.uniform(-kPi, kPi)};
-      ASSERT_EQ(render(fast, e, p), render(plain, e, p)) << "view " << i << " at " << w << "x" << h;
+    const Renderer reference(c, *plain);
+    const auto views = kernel_views(c);
+    for (const RenderKernels* k : vector_sets) {
+      const Renderer r(c, *k);
+      ASSERT_STREQ(r.kernels().name, k->name);
+      for (size_t i = 0; i < views.size(); ++i)
+        ASSERT_EQ(render(r, views[i].first, views[i].second), render(reference, views[i].first, views[i].second))
+            << k->name << " view " << i << " at " << w << "x" << h;
     }
   }
+}
+
+TEST(Renderer, TheKernelSetIsTheFastestTheCpuRunsOrTheNamedOne) {
+  const RenderKernels* fastest = render_kernels_named("avx512");
+  if (!fastest) fastest = render_kernels_named("avx2");
+  if (!fastest) fastest = render_kernels_named("plain");
+  const char* forced = std::getenv("RAYGATE_RENDER_KERNELS");
+  EXPECT_EQ(&render_kernels(), forced && *forced ? render_kernels_named(forced) : fastest);
+  EXPECT_EQ(&Renderer(EnvConfig{}).kernels(), &render_kernels());
+  EXPECT_THROW(render_kernels_named("sse2"), std::invalid_argument);
+  // Through the environment, in a fresh process: a clear one-line error for a name it does not know.
+  const std::string command = "RAYGATE_RENDER_KERNELS=sse2 " + std::string(RAYGATE_BINARY) +
+                              " render --mode easy --seed 1 --out /dev/null/x.png 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string said;
+  for (int ch; (ch = std::fgetc(pipe)) != EOF;) said += static_cast<char>(ch);
+  EXPECT_NE(pclose(pipe), 0);
+  EXPECT_NE(said.find("RAYGATE_RENDER_KERNELS: unknown render kernel set 'sse2' (plain, avx2 or avx512)"),
+            std::string::npos)
+      << said;
+  EXPECT_EQ(std::count(said.begin(), said.end(), '\n'), 1) << said;
 }
 
 // Each object alone, straight ahead at `distance` (easy mode's middle object is at 128).
