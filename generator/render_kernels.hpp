@@ -3,7 +3,7 @@
 // loops (background, sprite, pack) for one instruction set: plain C++, AVX2 or AVX-512,
 // each in its own file, compiled with its own flags. The renderer calls them through one
 // set's function pointers, chosen once at start-up from the CPU (as Doom's renderer picks
-// its column and span functions once). All sets compute the same integers (tested).
+// its column and span functions once). All sets draw the same frames (tested).
 //
 // The structs below are what the kernels read and write; only the renderer and its tests
 // use them.

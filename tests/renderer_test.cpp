@@ -121,9 +121,10 @@ TEST(Renderer, DeterministicAcrossCallsRenderersAndThreads) {
   EXPECT_EQ(serial, parallel);
 }
 
-// Views that reach every kernel path: every mode at its start pose and at random poses;
-// objects just past the near plane, across the room and half off screen; walls at grazing
-// angles, axis-aligned headings, a corner, a wall underfoot and poses far outside the room.
+// Views that reach every kernel path: every mode at its start pose and at random poses; each
+// object alone, from just past the near plane (clipped on every side) to across the room;
+// walls at grazing angles, axis-aligned headings, a corner, a wall underfoot and poses far
+// outside the room.
 std::vector<std::pair<Episode, Pose>> kernel_views(const EnvConfig& c) {
   std::vector<std::pair<Episode, Pose>> views;
   Random rng(3);
