@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 // ---------------------------------------------------------------------------------------
-// The paper's Table 1 (imitation learning), MT / ZSL (SPEC.md).
+// The paper's Table 1 (imitation learning), MT / ZSL (docs/world.md, "The task's facts").
 
 std::optional<PaperCell> paper_number(const std::string& algo, const std::string& model,
                                       const std::string& mode) {

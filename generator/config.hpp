@@ -8,7 +8,7 @@
 namespace raygate {
 
 struct EnvConfig {
-  // Room and rules (SPEC.md).
+  // Room and rules (docs/world.md, "The task's facts" and "Rules").
   double room_size = 384;     // square room, world units
   double agent_radius = 16;   // walls stop the agent this far from them
   double reach_radius = 40;   // an object is reached within this distance

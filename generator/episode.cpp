@@ -11,7 +11,7 @@ namespace raygate {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kOriginalRoom = 384;  // SPEC.md's coordinates are for this room size
+constexpr double kOriginalRoom = 384;  // docs/world.md's mode coordinates are for this room size
 
 // Objects that may stand beside `target` without fitting the instruction or spoiling the
 // target's fit (for a superlative, a same-attribute object must be smaller/larger by more

@@ -1,5 +1,5 @@
 #pragma once
-// An episode: the map generated from a seed for a mode (SPEC.md) and the instruction.
+// An episode: the map generated from a seed for a mode (docs/world.md) and the instruction.
 // Exactly one object of the scene fits the instruction; no object appears twice.
 #include <array>
 #include <cstdint>

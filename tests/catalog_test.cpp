@@ -38,7 +38,7 @@ TEST(Catalog, UnknownWordIsAClearError) {
   }
 }
 
-// Derived object sets against SPEC.md's attribute rules.
+// Derived object sets against the attribute rules of docs/world.md, "The task's facts".
 TEST(Catalog, DerivedObjectSetsMatchTheSpec) {
   const auto& c = Catalog::standard();
   auto targets = [&](const std::string& phrase) {
