@@ -3,7 +3,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # PyTorch (Debian's python3-torch) is the outside reference the NnTorch and checkpoint tests
-# compare against; without it they would only skip.
+# compare against (install-deps.sh always installs python3-h5py); without it they skip, and
+# fail under CI=true.
 bash scripts/install-deps.sh python3-torch
 bash scripts/build.sh "$@"
 build=${RAYGATE_BUILD_DIR:-build}

@@ -12,3 +12,10 @@ foreach(src ${test_sources})
   add_dependencies(${name} raygate)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
+
+# The shard writer that dataset_atomic_test kills: a program of its own, not a test case.
+add_executable(dataset_atomic_writer dataset_atomic_writer.cpp)
+target_link_libraries(dataset_atomic_writer PRIVATE raygate_dataset GTest::gtest)
+target_compile_definitions(dataset_atomic_test PRIVATE
+                           RAYGATE_ATOMIC_WRITER="$<TARGET_FILE:dataset_atomic_writer>")
+add_dependencies(dataset_atomic_test dataset_atomic_writer)

@@ -1,16 +1,13 @@
 // Atomicity: a writer killed with SIGKILL at any moment (while appending, while
 // committing) leaves no *.h5 that is partial, and the shards written before are untouched.
-// The writer runs in a child process: this test binary re-run with RAYGATE_DATASET_CHILD
-// set. Also: a write error (file size limit, as a full disk) gives one clear line and
-// removes the temporary.
+// The writer runs in a child process (tests/dataset_atomic_writer.cpp). Also: a write error
+// (file size limit, as a full disk) gives one clear line and removes the temporary.
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
-#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <thread>
@@ -22,52 +19,6 @@ namespace raygate::dataset {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr const char* kChildVar = "RAYGATE_DATASET_CHILD";  // "<mode>:<shard path>"
-
-// The child: writes 40 episodes slowly (the parent kills it somewhere), telling the parent
-// through stdout when it starts to commit.
-void child_write(const std::string& path) {
-  const auto c = testing::make_content(40, 77, 84, 150, 10);
-  ShardWriter w(path, c.meta, 1);
-  for (size_t e = 0; e < c.episodes.size(); ++e) {
-    w.add_episode(c.episodes[e], c.steps[e], c.frames[e].data());
-    std::this_thread::sleep_for(std::chrono::milliseconds(3));
-  }
-  std::fputs("@@ committing\n", stdout);
-  std::fflush(stdout);
-  w.commit();
-  std::fputs("@@ committed\n", stdout);
-  std::fflush(stdout);
-}
-
-// The child under a file size limit, as on a full disk: must fail cleanly.
-int child_write_limited(const std::string& path) {
-  ::signal(SIGXFSZ, SIG_IGN);  // get EFBIG instead of being killed
-  const rlimit limit{200000, 200000};
-  ::setrlimit(RLIMIT_FSIZE, &limit);
-  const auto c = testing::make_content(20, 78, 84, 150, 10);
-  std::string temp;
-  try {
-    ShardWriter w(path, c.meta, 1);
-    temp = w.temp_path();
-    for (size_t e = 0; e < c.episodes.size(); ++e) w.add_episode(c.episodes[e], c.steps[e], c.frames[e].data());
-    w.commit();
-  } catch (const DatasetError& e) {
-    std::printf("@@ %s\n", e.what());
-    std::fflush(stdout);
-    return std::filesystem::exists(temp) || std::filesystem::exists(path) ? 4 : 3;
-  }
-  return 5;  // it should not have fit
-}
-
-TEST(AtomicChild, Run) {
-  const char* v = std::getenv(kChildVar);
-  if (!v) GTEST_SKIP() << "only runs as the child of the atomicity tests";
-  const std::string arg = v, mode = arg.substr(0, arg.find(':')), path = arg.substr(arg.find(':') + 1);
-  if (mode == "limited") std::_Exit(child_write_limited(path));
-  child_write(path);
-  std::_Exit(0);
-}
 
 struct Child {
   pid_t pid = -1;
@@ -84,10 +35,7 @@ Child spawn(const std::string& mode, const std::string& path) {
     ::dup2(fds[1], 1);
     ::close(fds[0]);
     ::close(fds[1]);
-    const std::string var = mode + ":" + path;
-    ::setenv(kChildVar, var.c_str(), 1);
-    ::execl("/proc/self/exe", "dataset_atomic_test", "--gtest_filter=AtomicChild.Run", "--gtest_brief=1",
-            static_cast<char*>(nullptr));
+    ::execl(RAYGATE_ATOMIC_WRITER, "dataset_atomic_writer", mode.c_str(), path.c_str(), static_cast<char*>(nullptr));
     std::_Exit(127);
   }
   ::close(fds[1]);
@@ -102,7 +50,7 @@ int reap(Child& c) {
   return status;
 }
 
-// The child's next line for us (marked "@@ "; gtest prints its own lines too), or "".
+// The child's next line for us (marked "@@ "), or "".
 std::string read_line(FILE* f) {
   for (;;) {
     std::string line;

@@ -13,23 +13,11 @@
 
 #include "dataset/shard.hpp"
 #include "dataset/synthetic_frames.hpp"
+#include "tests/scratch_test.hpp"
 
 namespace raygate::dataset::testing {
 
-// A scratch folder, removed with everything in it.
-class ScratchDir {
- public:
-  ScratchDir() {
-    char tmpl[] = "/tmp/raygate-dataset-test-XXXXXX";
-    path_ = ::mkdtemp(tmpl);
-  }
-  ~ScratchDir() { std::filesystem::remove_all(path_); }
-  const std::string& path() const { return path_; }
-  std::string operator/(const std::string& name) const { return path_ + "/" + name; }
-
- private:
-  std::string path_;
-};
+using ::raygate::ScratchDir;  // tests/scratch_test.hpp
 
 struct ShardContent {
   ShardMeta meta;

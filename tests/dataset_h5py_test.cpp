@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/dataset_fixture.hpp"
+#include "tests/requirement.hpp"
 
 namespace raygate::dataset {
 namespace {
@@ -22,12 +23,8 @@ std::string run(const std::string& command, int* status) {
   return out;
 }
 
-bool python_has_h5py() {
-  return std::system("/usr/bin/python3 -c 'import h5py, numpy' >/dev/null 2>&1") == 0;
-}
-
 TEST(H5py, ReadsEverythingTheCppReaderReads) {
-  if (!python_has_h5py()) GTEST_SKIP() << "/usr/bin/python3 has no h5py";
+  RAYGATE_REQUIRE(python_can_import("h5py, numpy"), "/usr/bin/python3 has no h5py (Debian's python3-h5py)");
   testing::ScratchDir dir;
   const auto c = testing::make_content(5, 21);
   testing::write_shard(dir / "a.h5", c, 2);

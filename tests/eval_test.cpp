@@ -16,6 +16,7 @@
 
 #include "eval/accuracy.hpp"
 #include "oracle/oracle.hpp"
+#include "tests/scratch_test.hpp"
 
 namespace raygate {
 namespace {
@@ -191,9 +192,8 @@ struct CommandRun {
 };
 
 CommandRun run_binary(const std::string& args) {
-  char dir[] = "/tmp/raygate-eval-test-XXXXXX";
-  if (!mkdtemp(dir)) throw std::runtime_error("mkdtemp");
-  const std::string out = std::string(dir) + "/out", err = std::string(dir) + "/err";
+  const ScratchDir dir("eval");
+  const std::string out = dir / "out", err = dir / "err";
   const int raw = std::system((std::string(RAYGATE_BINARY) + " " + args + " >" + out + " 2>" + err).c_str());
   auto slurp = [](const std::string& p) {
     std::ifstream in(p);
@@ -201,9 +201,7 @@ CommandRun run_binary(const std::string& args) {
     s << in.rdbuf();
     return s.str();
   };
-  CommandRun r{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, slurp(out), slurp(err)};
-  std::filesystem::remove_all(dir);
-  return r;
+  return CommandRun{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, slurp(out), slurp(err)};
 }
 
 TEST(EvalCommand, PrintsOneJsonObject) {

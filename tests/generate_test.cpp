@@ -21,22 +21,12 @@
 #include "generator/seeds.hpp"
 #include "oracle/demonstrations.hpp"
 #include "oracle/oracle.hpp"
+#include "tests/scratch_test.hpp"
 
 namespace raygate {
 namespace {
 
 namespace fs = std::filesystem;
-
-class TempDir {
- public:
-  TempDir() {
-    std::string p = (fs::temp_directory_path() / "raygate-generate-test-XXXXXX").string();
-    if (!mkdtemp(p.data())) throw std::runtime_error("mkdtemp");
-    path = p;
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string path;
-};
 
 GenerateOptions small(Mode mode, const std::string& out) {
   GenerateOptions o;
@@ -116,12 +106,12 @@ void check_shard_against_world(const std::string& path, const GenerateOptions& o
 }
 
 TEST(Generate, ShardHoldsTheOracleDemonstrationsOfTheWorld) {
-  TempDir dir;
+  ScratchDir dir("generate");
   for (Mode mode : {Mode::Easy, Mode::Hard}) {
-    const GenerateOptions o = small(mode, dir.path);
+    const GenerateOptions o = small(mode, dir.path());
     const GenerateSummary s = generate_shard(o);
     EXPECT_TRUE(fs::exists(s.shard));
-    EXPECT_EQ(fs::path(s.shard).parent_path(), fs::path(dir.path));
+    EXPECT_EQ(fs::path(s.shard).parent_path(), fs::path(dir.path()));
     EXPECT_EQ(s.episodes, o.episodes);
     EXPECT_EQ(s.successes, o.episodes) << "the oracle finishes these";
     EXPECT_EQ(s.bytes_on_disk, fs::file_size(s.shard));
@@ -134,8 +124,8 @@ TEST(Generate, ShardHoldsTheOracleDemonstrationsOfTheWorld) {
 }
 
 TEST(Generate, ScanVariantLabelsWithScan) {
-  TempDir dir;
-  GenerateOptions o = small(Mode::Hard, dir.path);
+  ScratchDir dir("generate");
+  GenerateOptions o = small(Mode::Hard, dir.path());
   o.oracle = "scan";
   o.episodes = 15;
   const GenerateSummary s = generate_shard(o);
@@ -143,10 +133,10 @@ TEST(Generate, ScanVariantLabelsWithScan) {
 }
 
 TEST(Generate, SameSeedAndConfigGiveIdenticalArraysForAnyThreadCount) {
-  TempDir a, b, c;
-  GenerateOptions o = small(Mode::Medium, a.path);
+  ScratchDir a("generate"), b("generate"), c("generate");
+  GenerateOptions o = small(Mode::Medium, a.path());
   const std::string first = generate_shard(o).shard;
-  o.out_dir = b.path;
+  o.out_dir = b.path();
   o.threads = 1;
   o.batch_size = 3;
   const std::string second = generate_shard(o).shard;
@@ -166,7 +156,7 @@ TEST(Generate, SameSeedAndConfigGiveIdenticalArraysForAnyThreadCount) {
   EXPECT_EQ(ra.meta().config_json, rb.meta().config_json);
   EXPECT_TRUE(all_frames(ra) == all_frames(rb));
   // Another seed is another shard with other maps.
-  o.out_dir = c.path;
+  o.out_dir = c.path();
   o.seed = 13;
   const dataset::ShardReader rc(generate_shard(o).shard);
   EXPECT_NE(rc.episodes()[0].seed, ra.episodes()[0].seed);
@@ -174,8 +164,8 @@ TEST(Generate, SameSeedAndConfigGiveIdenticalArraysForAnyThreadCount) {
 }
 
 TEST(Generate, RefusesToOverwriteAShard) {
-  TempDir dir;
-  const GenerateOptions o = small(Mode::Easy, dir.path);
+  ScratchDir dir("generate");
+  const GenerateOptions o = small(Mode::Easy, dir.path());
   const GenerateSummary s = generate_shard(o);
   const auto before = fs::file_size(s.shard);
   try {
@@ -185,7 +175,7 @@ TEST(Generate, RefusesToOverwriteAShard) {
     EXPECT_NE(std::string(e.what()).find("already exists"), std::string::npos) << e.what();
   }
   EXPECT_EQ(fs::file_size(s.shard), before);
-  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path), fs::directory_iterator{}), 1);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator{}), 1);
 }
 
 // Turns right always: a learner stand-in for the DAgger mixture.
@@ -199,8 +189,8 @@ class AlwaysRight final : public Policy {
 };
 
 TEST(Generate, MixtureRecordsWhoActedWithOracleLabels) {
-  TempDir dir;
-  GenerateOptions o = small(Mode::Hard, dir.path);
+  ScratchDir dir("generate");
+  GenerateOptions o = small(Mode::Hard, dir.path());
   o.episodes = 20;
   AlwaysRight learner;
   const GenerateSummary s = generate_shard(o, &learner, 0.5, 3);
@@ -238,8 +228,8 @@ struct CommandRun {
 };
 
 CommandRun run_binary(const std::string& args) {
-  TempDir io;
-  const std::string out = io.path + "/out", err = io.path + "/err";
+  ScratchDir io("generate");
+  const std::string out = io.path() + "/out", err = io.path() + "/err";
   const std::string cmd = std::string(RAYGATE_BINARY) + " " + args + " >" + out + " 2>" + err;
   const int raw = std::system(cmd.c_str());
   auto slurp = [](const std::string& p) {
@@ -252,8 +242,8 @@ CommandRun run_binary(const std::string& args) {
 }
 
 TEST(GenerateCommand, WritesAShardAtTheDefaultFrameSize) {
-  TempDir dir;
-  const std::string out = dir.path + "/new/folder";
+  ScratchDir dir("generate");
+  const std::string out = dir.path() + "/new/folder";
   const CommandRun r = run_binary("generate --mode hard --split test --episodes 6 --seed 5 --out " + out + " --threads 2");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("wrote "), std::string::npos) << r.out;
@@ -277,17 +267,17 @@ TEST(GenerateCommand, WritesAShardAtTheDefaultFrameSize) {
 }
 
 TEST(GenerateCommand, BadFlagsGiveOneLineErrors) {
-  TempDir dir;
+  ScratchDir dir("generate");
   for (const std::string flags :
        {"--mode sideways --episodes 5", "--mode easy --split validation --episodes 5", "--mode easy --episodes 0",
         "--mode easy --episodes -4", "--mode easy --episodes 5 --oracle psychic", "--mode easy --episodes 5 --seed -1",
         "--mode easy --episodes 5 --threads -2", "--mode easy --episodes 5 --config /nonexistent/cfg.json"}) {
-    const CommandRun r = run_binary("generate " + flags + " --out " + dir.path + " --quiet");
+    const CommandRun r = run_binary("generate " + flags + " --out " + dir.path() + " --quiet");
     EXPECT_NE(r.status, 0) << flags;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << flags << ": " << r.err;
     EXPECT_EQ(r.err.rfind("raygate: error: ", 0), 0u) << flags << ": " << r.err;
   }
-  EXPECT_TRUE(fs::is_empty(dir.path)) << "nothing written on bad flags";
+  EXPECT_TRUE(fs::is_empty(dir.path())) << "nothing written on bad flags";
 }
 
 }  // namespace

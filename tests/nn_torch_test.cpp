@@ -1,7 +1,7 @@
 // Our networks against PyTorch's on the same weights and inputs: the test writes the weights
 // (as a state_dict), frames, tokens and actions to a tensor file, bench/torch_reference.py
 // runs one forward, Huber loss, backward and RMSprop step, and the results must agree.
-// Skipped when /usr/bin/python3 has no torch (Debian's python3-torch).
+// Needs torch for /usr/bin/python3 (Debian's python3-torch): skipped without it, failed under CI=true.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,11 +11,12 @@
 #include <fstream>
 #include <map>
 
-#include <unistd.h>
 
 #include "generator/random.hpp"
 #include "train/model.hpp"
 #include "train/nn/threads.hpp"
+#include "tests/requirement.hpp"
+#include "tests/scratch_test.hpp"
 
 namespace raygate::train {
 namespace {
@@ -54,10 +55,8 @@ Tensors read_tensors(const std::string& path) {
   return out;
 }
 
-bool torch_available() { return std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") == 0; }
-
 void compare_with_torch(ModelKind kind) {
-  if (!torch_available()) GTEST_SKIP() << "no PyTorch for /usr/bin/python3 (Debian's python3-torch)";
+  RAYGATE_REQUIRE(python_can_import("torch"), "no PyTorch for /usr/bin/python3 (Debian's python3-torch)");
   nn::set_threads(2);
   ModelConfig c;  // the real architecture, on a small image
   c.kind = kind;
@@ -70,9 +69,8 @@ void compare_with_torch(ModelKind kind) {
   std::vector<float> frames(static_cast<size_t>(B) * 3 * c.height * c.width);
   for (float& v : frames) v = static_cast<float>(rng.below(256)) / 255.f;
 
-  const auto dir = std::filesystem::temp_directory_path() / ("raygate_nn_torch_" + std::to_string(::getpid()) + model_kind_name(kind));
-  std::filesystem::create_directories(dir);
-  const std::string in = (dir / "in.bin").string(), out = (dir / "out.bin").string();
+  const ScratchDir dir(std::string("nn-torch-") + model_kind_name(kind));
+  const std::string in = dir / "in.bin", out = dir / "out.bin";
   {
     std::ofstream f(in, std::ios::binary);
     for (const auto* p : model.parameters()) {
@@ -93,7 +91,6 @@ void compare_with_torch(ModelKind kind) {
                           " --width " + std::to_string(c.width) + " --lr 0.001";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   const Tensors torch = read_tensors(out);
-  std::filesystem::remove_all(dir);
 
   RMSPropOptions o;
   o.lr = lr;

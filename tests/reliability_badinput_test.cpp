@@ -13,6 +13,7 @@
 #include "tests/reliability_compare.hpp"
 #include "tests/reliability_hdf5_edit.hpp"
 #include "tests/reliability_process.hpp"
+#include "tests/requirement.hpp"
 
 namespace raygate::reliability {
 namespace {
@@ -634,7 +635,7 @@ TEST(BadConfig, EnvironmentJsonIsOneLine) {
 TEST(BadConfig, ExperimentPresetIsOneLine) {
   Scratch s("experiments");
   const Outcome help = run({"table", "--help"}, s / "help");
-  if (!help.exited(0)) GTEST_SKIP() << "this raygate has no table command yet";
+  RAYGATE_REQUIRE(help.exited(0), "this raygate has no table command");
   const std::vector<std::pair<std::string, std::string>> presets{
       {"not-json", "{\"name\": \"x\""},
       {"not-an-object", "\"small\""},

@@ -8,6 +8,7 @@
 
 #include "tests/reliability_compare.hpp"
 #include "tests/reliability_process.hpp"
+#include "tests/requirement.hpp"
 
 namespace raygate::reliability {
 namespace {
@@ -137,7 +138,8 @@ TEST(FileSizeLimit, EveryWriterFailsCleanlyAndNothingEarlierIsDamaged) {
                 tally.files_checked, tally.lost);
 }
 
-// A tmpfs of 1 MiB, mounted for the test (needs root; skipped where mounting is refused).
+// A tmpfs of 1 MiB, mounted for the test (needs root: skipped where mounting is refused,
+// failed under CI=true, which runs as root).
 class SmallDisk {
  public:
   explicit SmallDisk(const std::string& path) : path_(path) {
@@ -157,7 +159,7 @@ class SmallDisk {
 TEST(FullDisk, WritersFailCleanlyOnATinyTmpfs) {
   Inputs s;
   SmallDisk disk(s.dir / "disk");
-  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here (needs root)";
+  RAYGATE_REQUIRE(disk.mounted(), "cannot mount a tmpfs here (needs root)");
   Tally tally;
   const std::string dir = s.dir / "disk/data";
   fs::create_directories(dir);

@@ -29,6 +29,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/scratch_test.hpp"
+
 namespace raygate::reliability {
 
 namespace fs = std::filesystem;
@@ -38,34 +40,8 @@ inline double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// A scratch folder under $TMPDIR (or /tmp), removed with everything in it unless
-// RAYGATE_KEEP_SCRATCH is set (then its path is printed, for a post-mortem).
-class Scratch {
- public:
-  explicit Scratch(const std::string& tag) {
-    const char* tmp = std::getenv("TMPDIR");
-    std::string tmpl = std::string(tmp && *tmp ? tmp : "/tmp") + "/raygate-reliability-" + tag + "-XXXXXX";
-    std::vector<char> buf(tmpl.begin(), tmpl.end());
-    buf.push_back('\0');
-    if (!::mkdtemp(buf.data())) throw std::runtime_error("cannot create a scratch folder " + tmpl);
-    path_ = buf.data();
-  }
-  ~Scratch() {
-    if (std::getenv("RAYGATE_KEEP_SCRATCH")) {
-      std::printf("scratch kept: %s\n", path_.c_str());
-      return;
-    }
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  Scratch(const Scratch&) = delete;
-  Scratch& operator=(const Scratch&) = delete;
-  const std::string& path() const { return path_; }
-  std::string operator/(const std::string& name) const { return path_ + "/" + name; }
-
- private:
-  std::string path_;
-};
+// The suites' scratch folders are the shared ones (tests/scratch_test.hpp).
+using Scratch = ::raygate::ScratchDir;
 
 inline std::string read_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <omp.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -25,6 +24,7 @@
 #include "generator/seeds.hpp"
 #include "generator/sprites.hpp"
 #include "generator/world.hpp"
+#include "tests/scratch_test.hpp"
 
 namespace raygate {
 namespace {
@@ -412,9 +412,8 @@ TEST(MapView, DrawsTheSceneAtTheAskedSize) {
 int run(const std::string& args) { return std::system((std::string(RAYGATE_BINARY) + " " + args + " > /dev/null 2>&1").c_str()); }
 
 TEST(RenderCommand, WritesTheFrameBesideTheMap) {
-  const auto dir = std::filesystem::temp_directory_path() / ("raygate_render_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string out = (dir / "scene.png").string(), frame = (dir / "frame.png").string();
+  const ScratchDir dir("render");
+  const std::string out = dir / "scene.png", frame = dir / "frame.png";
   ASSERT_EQ(run("render --mode medium --seed 3 --step-actions FLR --width 200 --height 112 --out " + out +
                 " --frame-out " + frame), 0);
   const cv::Mat scene = cv::imread(out), raw = cv::imread(frame);
@@ -436,7 +435,6 @@ TEST(RenderCommand, WritesTheFrameBesideTheMap) {
   EXPECT_NE(run("render --mode easy --seed 1 --step-actions FXF --out " + out), 0);
   EXPECT_NE(run("render --mode sideways --seed 1 --out " + out), 0);
   EXPECT_NE(run("render --mode easy --seed 1 --out /nonexistent/dir/x.png"), 0);
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -183,8 +183,8 @@ TEST(TableTest, JsonRoundTripsCells) {
 }
 
 TEST(TableTest, WritesAllFourFiles) {
-  fs::path dir = fs::temp_directory_path() / ("raygate_table_" + std::to_string(getpid()));
-  fs::remove_all(dir);
+  const ScratchDir scratch("table");
+  const fs::path dir = scratch.path();
   write_table(dir.string(), sample_table());
   for (const char* f : {"accuracy.md", "accuracy.csv", "accuracy.json", "learning_curve.png"})
     EXPECT_TRUE(fs::exists(dir / f)) << f;
@@ -195,7 +195,6 @@ TEST(TableTest, WritesAllFourFiles) {
   std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_EQ(text, to_markdown(sample_table()));
   for (auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos);
-  fs::remove_all(dir);
 }
 
 TEST(PlotTest, DrawsSeriesInTheirColours) {
@@ -446,9 +445,7 @@ const nlohmann::json kTinyPreset = {{"name", "tiny"},          {"modes", {"easy"
 
 // A fresh folder holding tiny.json.
 fs::path tiny_folder(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("raygate_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = make_scratch_folder(name);
   std::ofstream(dir / "tiny.json") << kTinyPreset.dump();
   return dir;
 }

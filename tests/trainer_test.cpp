@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
+#include "tests/requirement.hpp"
 #include "tests/scratch_test.hpp"
 #include "bench/train_memory_bench.hpp"
 #include "generator/catalog.hpp"
@@ -722,8 +723,7 @@ TEST_F(TrainerTest, MemoryBenchReportsEachRunsPeakRss) {
 
 // PyTorch loads the checkpoint and agrees with `raygate predict` (when torch is installed).
 TEST_F(TrainerTest, PyTorchLoadsTheCheckpointAndAgrees) {
-  if (std::system("/usr/bin/python3 -c 'import torch, h5py' >/dev/null 2>&1") != 0)
-    GTEST_SKIP() << "/usr/bin/python3 has no torch";
+  RAYGATE_REQUIRE(python_can_import("torch, h5py"), "/usr/bin/python3 has no torch or h5py");
   const std::string d = dataset("d", 2, 2, 4);
   // The third reads the previous action too: fc.weight has 4 more columns.
   const std::vector<std::pair<std::string, std::string>> models = {
