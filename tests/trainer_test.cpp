@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
+#include "tests/requirement.hpp"
 #include "tests/scratch_test.hpp"
 #include "bench/train_memory_bench.hpp"
 #include "dataset/hdf5_file.hpp"
@@ -698,8 +699,7 @@ TEST_F(TrainerTest, MemoryBenchReportsEachRunsPeakRss) {
 
 // PyTorch loads the checkpoint and agrees with `raygate predict` (when torch is installed).
 TEST_F(TrainerTest, PyTorchLoadsTheCheckpointAndAgrees) {
-  if (std::system("/usr/bin/python3 -c 'import torch, h5py' >/dev/null 2>&1") != 0)
-    GTEST_SKIP() << "/usr/bin/python3 has no torch";
+  RAYGATE_REQUIRE(python_can_import("torch, h5py"), "/usr/bin/python3 has no torch or h5py");
   const std::string d = dataset("d", 2, 2, 4);
   // The paper's recipe: the synthetic frames are no scenes the relabelling could replay.
   const std::vector<std::pair<std::string, std::string>> models = {{"ga", "--model ga --recipe paper"},
