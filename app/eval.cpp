@@ -80,10 +80,6 @@ void add_eval(CLI::App& root) {
     o.threads = thread_count(f->threads);
     o.batch_size = static_cast<int>(positive_count(f->batch, "--batch"));
     auto policy = make_policy(*f, o.config);
-    if (!f->checkpoint.empty() && !f->json)
-      std::fprintf(stderr, "eval: the network's actions are %s\n",
-                   f->actions == "sample" ? "sampled from its probabilities, as the table scores them (--actions greedy: the most probable)"
-                                          : "its most probable ones (--actions greedy)");
     if (auto* learned = dynamic_cast<train::LearnedPolicy*>(policy.get())) {  // render what the network was trained on
       if ((f->env.width && f->env.width != learned->width()) || (f->env.height && f->env.height != learned->height()))
         throw std::runtime_error(f->checkpoint + ": the network takes " + std::to_string(learned->height()) + "x" +
@@ -103,7 +99,14 @@ void add_eval(CLI::App& root) {
                    v.fell_back ? " (no mp4 writer: PNG strip instead)" : "");
     }
     if (f->json) std::printf("%s\n", r.to_json().dump().c_str());
-    else std::printf("%s", r.to_text().c_str());
+    else {
+      if (!f->checkpoint.empty())
+        std::printf("actions: %s\n", f->actions == "sample"
+                                          ? "sampled from the network's probabilities, as the table scores them "
+                                            "(--actions greedy: the most probable)"
+                                          : "the network's most probable (--actions greedy)");
+      std::printf("%s", r.to_text().c_str());
+    }
   });
 }
 

@@ -48,7 +48,7 @@ struct TypeScore {
 };
 
 // Episodes and successes per instruction: superlatives ("largest object") and small
-// targets are where a network's grounding fails (docs/experiments.md).
+// targets are where a network's grounding fails (docs/notes/2026-12-12-loops.md).
 struct InstructionScore {
   int instruction_id = 0;
   std::string text;  // "Go to the largest object"

@@ -266,15 +266,6 @@ TEST_F(RelabelTest, BatchesShowExtraChoicesWithTheSameFrame) {
 
   std::vector<uint8_t> mirrored(states.size(), 0);
   for (size_t i = 0; i < states.size(); i += 2) mirrored[i] = 1;
-  train::BatchPlan shared;
-  shared.states = states;
-  shared.batch_size = 4;
-  shared.prefetch = true;
-  shared.mirrored = mirrored;
-  shared.relabels = &relabels;
-  shared.relabel_choice = plan;
-  shared.extra = extra;
-  shared.extra_choice = more;
   train::BatchPlan alone;
   alone.states = states;
   alone.batch_size = 4;
@@ -282,6 +273,10 @@ TEST_F(RelabelTest, BatchesShowExtraChoicesWithTheSameFrame) {
   alone.mirrored = mirrored;
   alone.relabels = &relabels;
   alone.relabel_choice = plan;
+  train::BatchPlan shared = alone;  // the same, with the extra choices, read ahead
+  shared.prefetch = true;
+  shared.extra = extra;
+  shared.extra_choice = more;
   train::BatchStream stream(data, std::move(shared)), single(data, std::move(alone));
   train::Batch b, one;
   size_t i = 0;

@@ -599,6 +599,13 @@ TEST(BadFlags, UnknownModesModelsSplitsAndNaNRatesAreOneLine) {
           {dagger({"--lr", "nan"}), "--lr"},
           {dagger({"--lr", "inf"}), "--lr"},
           {dagger({"--val-fraction", "nan"}), "--val-fraction"},
+          {dagger({"--oracle", "scan"}), "--mirror needs the direct oracle"},
+          {dagger({"--relabel", "1.5"}), "--relabel must be in [0, 1]"},
+          {train({"--frame-instructions", "0"}), "--frame-instructions must be in [1, 64]"},
+          {train({"--batch", "4294967304"}), "--batch"},
+          {train({"--recipe", "fancy"}), "--recipe"},
+          {train({"--previous-action"}), "--previous-action"},
+          {dagger({"--learner-actions", "sample"}), "--learner-actions"},
       },
       "unknown modes, models, splits, algorithms and NaN rates");
 }

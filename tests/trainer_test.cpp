@@ -348,7 +348,7 @@ TEST_F(TrainerTest, ANaNLossStopsAndKeepsTheLastGoodCheckpoint) {
 TEST_F(TrainerTest, AHugeLearningRateDivergesWithAClearError) {
   const std::string d = dataset("d");
   TrainOptions o = options(d, path("c.h5"));
-  o.config.lr = 1e30;
+  o.config.lr = 1e6;  // the largest rate accepted
   o.config.epochs = 3;
   const std::string msg = error_of([&] { train(o); });
   EXPECT_TRUE(contains(msg, "training diverged")) << msg;
@@ -359,10 +359,10 @@ TEST_F(TrainerTest, BadOptionsAreOneLineErrors) {
   const std::string d = dataset("d");
   TrainOptions o = options(d, path("c.h5"));
   o.config.lr = std::nan("");
-  EXPECT_EQ(error_of([&] { train(o); }), "--lr must be a positive number");
+  EXPECT_EQ(error_of([&] { train(o); }), "lr must be in (0, 1000000], got nan");
   o = options(d, path("c.h5"));
   o.config.val_fraction = 1;
-  EXPECT_EQ(error_of([&] { train(o); }), "--val-fraction must be in [0, 1)");
+  EXPECT_EQ(error_of([&] { train(o); }), "val_fraction must be in [0, 1), got 1");
   o = options(path("nowhere"), path("c.h5"));
   EXPECT_TRUE(contains(error_of([&] { train(o); }), path("nowhere"))) << error_of([&] { train(o); });
 }
@@ -644,7 +644,8 @@ CommandRun run(const std::string& args, const std::string& dir) {
 TEST_F(TrainerTest, CommandLineTrainsResumesAndPredicts) {
   const std::string d = dataset("d");
   const std::string ck = path("cli.h5");
-  CommandRun r = run("train --data " + d + " --model concat --epochs 1 --batch 8 --seed 2 --threads 1 --loss ce --out " + ck +
+  // The paper's recipe: the synthetic frames are no scenes the relabelling could replay.
+  CommandRun r = run("train --data " + d + " --recipe paper --model concat --epochs 1 --batch 8 --seed 2 --threads 1 --loss ce --out " + ck +
                   " --json",
               dir_.string());
   ASSERT_EQ(r.code, 0) << r.err;

@@ -137,7 +137,7 @@ void DaggerOptions::validate() const {
   train.validate();
   if (train.mirror && oracle != "direct")
     throw SettingError("mirror", " needs the direct oracle: the scan oracle always turns left to search, which a "
-                                 "mirror would contradict (turn it off)");
+                                 "mirror would contradict; give --no-mirror");
   require(threads >= 0, "--threads must be at least 0 (0: every core)");
   require(!out_dir.empty(), "no run folder given (--out)");
   env.validate();

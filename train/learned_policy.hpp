@@ -16,7 +16,7 @@ namespace raygate::train {
 
 // How an action is chosen from the network's probabilities. A greedy memoryless policy that
 // errs at one of two views sways between them until T; a sampled one leaves such a loop
-// after a few steps (docs/experiments.md, "Greedy or sampled actions").
+// after a few steps (docs/notes/2026-12-13-sampled-actions-and-scan-oracle.md).
 enum class ActionChoice { greedy, sample };
 ActionChoice parse_action_choice(const std::string& name);  // "greedy" | "sample"; throws otherwise
 std::string action_choice_name(ActionChoice c);

@@ -2,7 +2,7 @@
 // Repeated states: a greedy learner that loops in a DAgger round (eval/loops.hpp) records the
 // same two or three states again and again until T. Those rows are the same training
 // sample each time (the same frame, instruction and label), and in the rounds where the
-// learner drives they were half of all states (docs/experiments.md). Leaving the repeats
+// learner drives they were half of all states (docs/notes/2026-12-12-loops.md). Leaving the repeats
 // out trains on each distinct sample of an episode once.
 #include <vector>
 

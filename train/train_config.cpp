@@ -17,11 +17,11 @@ std::string number_text(double v) {
 }
 
 std::string range_text(const Setting& s) {
-  return std::string(s.low_open ? "(" : "[") + number_text(s.low) + ", " + number_text(s.high) + "]";
+  return std::string(s.low_open ? "(" : "[") + number_text(s.low) + ", " + number_text(s.high) + (s.high_open ? ")" : "]");
 }
 
 void check_range(const Setting& s, double v) {
-  if (!std::isfinite(v) || v < s.low || (s.low_open && v == s.low) || v > s.high)
+  if (!std::isfinite(v) || v < s.low || (s.low_open && v == s.low) || v > s.high || (s.high_open && v == s.high))
     throw SettingError(s.key, " must be in " + range_text(s) + ", got " + number_text(v));
 }
 

@@ -18,12 +18,12 @@ namespace raygate::train {
 inline constexpr int kRecordSchema = 2;
 
 // A setting's declaration: JSON key (the flag is "--" + key with '-' for '_'), help, and the
-// closed or open range a number must lie in.
+// range a number must lie in (each end closed unless marked open).
 struct Setting {
   const char* key;
   const char* help;
   double low = 0, high = 0;
-  bool low_open = false;
+  bool low_open = false, high_open = false;
 };
 
 // A bad setting: key() names it, so the command line can name its flag instead.
@@ -56,11 +56,11 @@ struct TrainConfig {
   static void each_setting(Visit&& visit) {
     visit(Setting{"loss", "cross-entropy (on the logits) | huber (the paper's: softmax against the one-hot action, delta 1)"},
           &TrainConfig::loss);
-    visit(Setting{"lr", "RMSProp learning rate", 0, 1, true}, &TrainConfig::lr);
+    visit(Setting{"lr", "RMSProp learning rate", 0, 1e6, true}, &TrainConfig::lr);
     visit(Setting{"batch", "Minibatch size in states (larger than the data: all of it)", 1, 1 << 20}, &TrainConfig::batch);
     visit(Setting{"epochs", "Epochs (train: in total, a resumed run counting those done; dagger: per round)", 0, 100000},
           &TrainConfig::epochs);
-    visit(Setting{"alpha", "RMSProp smoothing constant", 0, 0.999999}, &TrainConfig::alpha);
+    visit(Setting{"alpha", "RMSProp smoothing constant", 0, 1, false, true}, &TrainConfig::alpha);
     visit(Setting{"eps", "RMSProp epsilon, added outside the square root as in PyTorch", 0, 1, true}, &TrainConfig::eps);
     visit(Setting{"mirror",
                   "Show each training state mirrored left-right (turn labels swapped) with probability 1/2 per epoch; "
@@ -80,7 +80,7 @@ struct TrainConfig {
                   "Leave out states that repeat an earlier state of their episode (same frame and label): the rows a "
                   "looping learner records in a DAgger round"},
           &TrainConfig::drop_repeats);
-    visit(Setting{"val_fraction", "Share of episodes held out for validation, chosen from the seed", 0, 0.999999},
+    visit(Setting{"val_fraction", "Share of episodes held out for validation, chosen from the seed", 0, 1, false, true},
           &TrainConfig::val_fraction);
   }
 

@@ -1,109 +1,18 @@
-// The accuracy table: paper numbers, cell records, the preset format, and the writers
-// (Markdown in the paper's layout, CSV, JSON, learning-curve PNG).
+// The table's files: Markdown in the paper's layout, CSV, JSON and the learning-curve PNG.
 #include "eval/table.hpp"
 
-#include <functional>
 #include <algorithm>
-#include <cmath>
-#include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <limits>
 #include <map>
-#include <set>
 #include <sstream>
-#include <stdexcept>
 
 #include "base/atomic_file.hpp"
-#include "base/error_text.hpp"
 #include "eval/plot.hpp"
 
 namespace raygate::eval {
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-// ---------------------------------------------------------------------------------------
-// The paper's Table 1 (imitation learning), MT / ZSL (docs/world.md, "The task's facts").
-
-std::optional<PaperCell> paper_number(const std::string& algo, const std::string& model,
-                                      const std::string& mode) {
-  static const std::map<std::string, std::map<std::string, PaperCell>> table = {
-      {"bc concat", {{"easy", {0.86, 0.71}}, {"medium", {0.23, 0.15}}, {"hard", {0.20, 0.15}}}},
-      {"bc ga", {{"easy", {0.97, 0.81}}, {"medium", {0.30, 0.23}}, {"hard", {0.36, 0.29}}}},
-      {"dagger concat", {{"easy", {0.92, 0.73}}, {"medium", {0.45, 0.23}}, {"hard", {0.19, 0.13}}}},
-      {"dagger ga", {{"easy", {0.94, 0.85}}, {"medium", {0.55, 0.40}}, {"hard", {0.29, 0.30}}}},
-  };
-  auto row = table.find(algo + " " + model);
-  if (row == table.end()) return std::nullopt;
-  auto cell = row->second.find(mode);
-  if (cell == row->second.end()) return std::nullopt;
-  return cell->second;
-}
-
-std::string row_name(const std::string& algo, const std::string& model) {
-  std::string a = algo == "bc" ? "BC" : algo == "dagger" ? "DAgger" : algo;
-  std::string m = model == "ga" ? "GA" : model == "concat" ? "Concat" : model;
-  return a + " " + m;
-}
-
-std::string oracle_line(const OracleRow& row) {
-  return "oracle (" + row.variant + ") " + row.mode + ": MT " + std::to_string(row.mt.accuracy).substr(0, 5) +
-         ", ZSL " + std::to_string(row.zsl.accuracy).substr(0, 5);
-}
-
-// ---------------------------------------------------------------------------------------
-// Records.
-
-json to_json(const Score& s) {
-  return {{"episodes", s.episodes}, {"successes", s.successes}, {"accuracy", s.accuracy},
-          {"ci_low", s.low}, {"ci_high", s.high}};
-}
-
-Score score_from_json(const json& j) {
-  Score s;
-  s.episodes = j.at("episodes").get<int>();
-  s.successes = j.at("successes").get<int>();
-  s.accuracy = j.at("accuracy").get<double>();
-  s.low = j.at("ci_low").get<double>();
-  s.high = j.at("ci_high").get<double>();
-  return s;
-}
-
-json to_json(const CellResult& c) {
-  json j = {{"algo", c.algo}, {"model", c.model}, {"mode", c.mode}, {"mt", to_json(c.mt)},
-            {"zsl", to_json(c.zsl)}, {"curve", c.curve}, {"wall_seconds", c.wall_seconds},
-            {"run_dir", c.run_dir}};
-  if (c.greedy_mt.episodes > 0) j["greedy_mt"] = to_json(c.greedy_mt);
-  if (c.greedy_zsl.episodes > 0) j["greedy_zsl"] = to_json(c.greedy_zsl);
-  if (auto p = paper_number(c.algo, c.model, c.mode)) j["paper"] = {{"mt", p->mt}, {"zsl", p->zsl}};
-  if (!c.gemm.empty()) j["ran"] = {{"gemm", c.gemm}, {"threads", c.threads}, {"finished", c.finished}};
-  return j;
-}
-
-CellResult cell_from_json(const json& j) {
-  CellResult c;
-  c.algo = j.at("algo").get<std::string>();
-  c.model = j.at("model").get<std::string>();
-  c.mode = j.at("mode").get<std::string>();
-  c.mt = score_from_json(j.at("mt"));
-  c.zsl = score_from_json(j.at("zsl"));
-  c.curve = j.at("curve").get<std::vector<double>>();
-  c.wall_seconds = j.value("wall_seconds", 0.0);
-  c.run_dir = j.value("run_dir", std::string());
-  if (j.contains("greedy_mt")) c.greedy_mt = score_from_json(j.at("greedy_mt"));
-  if (j.contains("greedy_zsl")) c.greedy_zsl = score_from_json(j.at("greedy_zsl"));
-  if (j.contains("ran")) {
-    const json& ran = j.at("ran");
-    c.gemm = ran.value("gemm", std::string());
-    c.threads = ran.value("threads", 0);
-    c.finished = ran.value("finished", std::string());
-  }
-  return c;
-}
-
-// ---------------------------------------------------------------------------------------
-// Writers.
 
 namespace {
 
