@@ -1,6 +1,5 @@
 // The grid runner of eval/table.hpp: one resumable BC/DAgger run per cell, MT and ZSL at the
 // end, the oracle's row, and the table files rewritten after every cell.
-
 #include <algorithm>
 #include <chrono>
 #include <ctime>
@@ -181,8 +180,8 @@ TableResult run_table(const TableRunOptions& options) {
       e.split = Split::Test;
       const AccuracyReport zsl = evaluate_accuracy(e, oracle);
       row = {mode, variant, score_of(mt), score_of(zsl)};
-      write_json(file, {{"schema", train::kRecordSchema}, {"key", key}, {"mode", mode}, {"variant", variant}, {"mt", to_json(row.mt)},
-                        {"zsl", to_json(row.zsl)}});
+      write_json(file, {{"schema", train::kRecordSchema}, {"key", key}, {"mode", mode}, {"variant", variant},
+                        {"mt", to_json(row.mt)}, {"zsl", to_json(row.zsl)}});
     }
     say(options.progress, oracle_line(row));
     t.oracle.push_back(row);
