@@ -9,6 +9,7 @@
 
 #include "app/command.hpp"
 #include "base/error_text.hpp"
+#include "generator/render_kernels.hpp"
 #include "train/nn/allocator.hpp"
 #include "train/nn/gemm.hpp"
 
@@ -82,9 +83,10 @@ int main(int argc, char** argv) {
   root.require_subcommand(1);
   for (auto& [name, setup] : raygate::app::registry()) setup(root);
   try {
-    // Choose the GEMM kernel here, where a bad RAYGATE_GEMM is one line, not a throw inside
-    // a worker thread.
+    // Choose the GEMM kernel and the renderer's kernel set here, once, where a bad
+    // RAYGATE_GEMM or RAYGATE_RENDER_KERNELS is one line, not a throw inside a worker thread.
     raygate::train::nn::gemm_backend();
+    raygate::render_kernels();
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     return root.exit(e);
