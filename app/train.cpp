@@ -63,8 +63,7 @@ void add_train(CLI::App& root) {
       if (!given("--seed")) o.seed = then.seed;
       if (!given("--threads")) o.threads = then.threads;
       if (!given("--out")) o.out = o.resume;
-      o.config = training_config(*cmd, *settings,
-                                 given("--recipe") ? training_config(*cmd, *settings) : then.config);
+      o.config = training_config(*cmd, *settings, given("--recipe") ? recipe_settings(*settings) : then.config);
     } else {
       if (data->count() == 0) throw CLI::RequiredError("--data");
       if (out->count() == 0) throw CLI::RequiredError("--out");

@@ -43,9 +43,12 @@ std::shared_ptr<TrainingFlags> add_training_flags(CLI::App& cmd, const std::stri
   return f;
 }
 
+train::TrainConfig recipe_settings(const TrainingFlags& flags) {
+  return flags.recipe == "paper" ? train::TrainConfig::paper() : train::TrainConfig();
+}
+
 train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags) {
-  return training_config(cmd, flags,
-                         flags.recipe == "paper" ? train::TrainConfig::paper() : train::TrainConfig());
+  return training_config(cmd, flags, recipe_settings(flags));
 }
 
 train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags, const train::TrainConfig& base) {

@@ -19,6 +19,9 @@ struct TrainingFlags {
 // Adds --recipe and one flag per setting to `cmd`; `epochs_help` replaces the epochs line.
 std::shared_ptr<TrainingFlags> add_training_flags(CLI::App& cmd, const std::string& epochs_help);
 
+// The settings --recipe names: the measured defaults or the paper's.
+train::TrainConfig recipe_settings(const TrainingFlags& flags);
+
 // The settings of a run: `base` (the recipe's, or a resumed run's), with every flag given on
 // the command line on top. Throws std::invalid_argument naming the flag of a bad value.
 train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags);

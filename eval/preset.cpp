@@ -150,9 +150,9 @@ PerMode<train::TrainConfig> read_training(const json& j, const std::vector<std::
     if (!train::is_setting(key) || !value.is_object()) continue;
     require_every_mode(value, key, modes);
     for (const std::string& mode : modes) {
-      auto [it, fresh] = out.by_mode.try_emplace(mode, every);
+      train::TrainConfig& mode_config = out.by_mode.try_emplace(mode, every).first->second;
       try {
-        it->second.set(key, value.at(mode));
+        mode_config.set(key, value.at(mode));
       } catch (const std::invalid_argument& e) {
         throw std::invalid_argument("experiment config: " + std::string(e.what()) + " (" + mode + ")");
       }
