@@ -1,23 +1,31 @@
 #!/usr/bin/env bash
 # The test suite under AddressSanitizer and UndefinedBehaviorSanitizer: configures with
 # -DRAYGATE_SANITIZE=ON into build-asan (or $RAYGATE_ASAN_BUILD_DIR), builds, and runs
-# CTest, optionally only the tests matching a regular expression. Any sanitizer report
-# fails the test it happens in (UBSan does not recover; ASan aborts).
+# CTest. Any sanitizer report fails the test it happens in (UBSan does not recover; ASan
+# aborts). By default the suites labelled whole-run (tests/CMakeLists.txt) are left out:
+# instrumented, their whole training runs alone take longer than the rest of the suite.
 #
-#   scripts/sanitize.sh                       # everything
+#   scripts/sanitize.sh                       # every test but the whole-run suites (CI)
+#   scripts/sanitize.sh --all                 # every test
 #   scripts/sanitize.sh 'reliability|dataset' # the test executables matching a regex
 #
 # Prints the build and test times at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 filter=${1:-}
+exclude=(-LE whole-run)
+if [ "$filter" = --all ]; then
+  filter=
+  exclude=()
+fi
 build=${RAYGATE_ASAN_BUILD_DIR:-build-asan}
 jobs=${JOBS:-$(nproc)}
 
 t0=$(date +%s)
-# -O1 keeps the instrumented suite fast enough; native code paths stay on (the AVX-512
-# kernels are what runs in production).
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
+# -O1 keeps the instrumented suite fast enough, and -g1 (line tables, enough for the
+# reports' stack traces) halves the build against -g; native code paths stay on (the
+# AVX-512 kernels are what runs in production).
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
   -DRAYGATE_SANITIZE=ON >/dev/null
 if [ -n "$filter" ]; then
   # Only the test executables the filter can select (and raygate, which they run).
@@ -45,10 +53,12 @@ names = [t["name"] for t in json.load(sys.stdin)["tests"]
 print("^(" + "|".join(re.escape(n) for n in names) + ")$")' "$filter")
   ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1800 -R "$regex"
 else
-  ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1800
+  ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1800 "${exclude[@]}"
 fi
 rc=$?
 set -e
 t2=$(date +%s)
-echo "sanitize: build $((t1 - t0)) s, tests $((t2 - t1)) s (${filter:-all tests}), exit $rc"
+scope=${filter:-all tests}
+[ ${#exclude[@]} -eq 0 ] || [ -n "$filter" ] || scope="all but whole-run"
+echo "sanitize: build $((t1 - t0)) s, tests $((t2 - t1)) s ($scope), exit $rc"
 exit $rc

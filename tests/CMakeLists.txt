@@ -1,4 +1,9 @@
 # One GoogleTest executable per *_test.cpp; CTest runs each test case on its own.
+# The suites that run whole generate/train/dagger/table jobs through the binary (and kill,
+# starve or race them) carry the label whole-run: the sanitizer pass leaves them out
+# (scripts/sanitize.sh), their code paths being covered there by the smaller suites.
+set(whole_run_suites dagger_test reliability_diskfull_test reliability_kill_test
+                     reliability_readers_test table_run_test)
 find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
@@ -10,7 +15,11 @@ foreach(src ${test_sources})
   target_compile_definitions(${name} PRIVATE RAYGATE_BINARY="$<TARGET_FILE:raygate>"
                              RAYGATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(${name} raygate)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  set(labels unit)
+  if(name IN_LIST whole_run_suites)
+    set(labels whole-run)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${labels})
 endforeach()
 
 # The shard writer that dataset_atomic_test kills: a program of its own, not a test case.

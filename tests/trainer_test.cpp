@@ -181,12 +181,14 @@ TEST_F(TrainerTest, ACheckpointOfTheEarlierSchemaResumes) {
     for (size_t k = 0; k < a.parameters[i].values.size(); ++k)
       worst = std::max(worst, std::fabs(double(a.parameters[i].values[k]) - b.parameters[i].values[k]));
   const nlohmann::json trained = nlohmann::json::parse(load_checkpoint_header(earlier).trainer_state_json);
-#if defined(__AVX512F__)
-  const bool same_kernel = trained.at("gemm") == nn::gemm_backend_name(nn::gemm_backend());
+  // The fixture was made by an optimised AVX-512 build; an instrumented -O1 build rounds
+  // its epoch differently even on the same GEMM kernel.
+#if defined(__AVX512F__) && !defined(__SANITIZE_ADDRESS__)
+  const bool same_build = trained.at("gemm") == nn::gemm_backend_name(nn::gemm_backend());
 #else
-  const bool same_kernel = false;
+  const bool same_build = false;
 #endif
-  if (same_kernel) {
+  if (same_build) {
     EXPECT_EQ(worst, 0.0) << "the fixture's kernel: the same bits";
   }
   EXPECT_LT(worst, 1e-3) << "float rounding apart, the same run";
