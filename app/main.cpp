@@ -6,9 +6,11 @@
 #include <exception>
 #include <limits>
 #include <map>
+#include <string>
 
 #include "app/command.hpp"
 #include "base/error_text.hpp"
+#include "base/mpi_job.hpp"
 #include "generator/render_kernels.hpp"
 #include "train/nn/allocator.hpp"
 #include "train/nn/gemm.hpp"
@@ -52,6 +54,18 @@ std::string parse_error_message(CLI::App& root, const CLI::ParseError& e) {
   return range_message(root, e.what());
 }
 
+// The subcommands that split their work over the ranks of an MPI job. Any other one, run
+// N times side by side, would write the same files N times.
+void refuse_serial_command_under_mpi(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg.empty() || arg[0] == '-') continue;
+    if (arg == "generate") return;
+    throw std::runtime_error("raygate " + arg + " runs as one process, not under mpirun (" +
+                             std::to_string(mpi::job().size) + " ranks); under mpirun: generate");
+  }
+}
+
 }  // namespace
 
 int register_command(const std::string& name, CommandSetup setup) {
@@ -82,24 +96,37 @@ int main(int argc, char** argv) {
   root.set_version_flag("--version", std::string("raygate ") + RAYGATE_VERSION);
   root.require_subcommand(1);
   for (auto& [name, setup] : raygate::app::registry()) setup(root);
+  const raygate::mpi::Job& job = raygate::mpi::job();
+  // Under mpirun a failing rank stops every rank (MPI_Abort), and its line names it.
+  const std::string who = job.parallel() ? "rank " + std::to_string(job.rank) + " of " + std::to_string(job.size) + ": " : "";
+  const auto fail = [&](int code) {
+    if (job.parallel()) raygate::mpi::abort_job(code);
+    return code;
+  };
   try {
+    if (job.parallel()) raygate::app::refuse_serial_command_under_mpi(argc, argv);
     // Choose the GEMM kernel and the renderer's kernel set here, once, where a bad
     // RAYGATE_GEMM or RAYGATE_RENDER_KERNELS is one line, not a throw inside a worker thread.
     raygate::train::nn::gemm_backend();
     raygate::render_kernels();
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
+    raygate::mpi::finish();
     return root.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
+    raygate::mpi::finish();
     return root.exit(e);
   } catch (const CLI::CallForVersion& e) {
+    raygate::mpi::finish();
     return root.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "raygate: error: %s\n", raygate::one_line(raygate::app::parse_error_message(root, e)).c_str());
-    return e.get_exit_code() ? e.get_exit_code() : 2;
+    std::fprintf(stderr, "raygate: error: %s%s\n", who.c_str(),
+                 raygate::one_line(raygate::app::parse_error_message(root, e)).c_str());
+    return fail(e.get_exit_code() ? e.get_exit_code() : 2);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "raygate: error: %s\n", raygate::one_line(e.what()).c_str());
-    return 1;
+    std::fprintf(stderr, "raygate: error: %s%s\n", who.c_str(), raygate::one_line(e.what()).c_str());
+    return fail(1);
   }
+  raygate::mpi::finish();
   return 0;
 }

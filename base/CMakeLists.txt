@@ -1,2 +1,4 @@
-# What every library uses: one-line error text and the atomic file replace. Below all others.
-raygate_library(raygate_base)
+# What every library uses: one-line error text, the atomic file replace and the MPI job.
+# Below all others.
+find_package(MPI REQUIRED COMPONENTS C)
+raygate_library(raygate_base DEPS MPI::MPI_C)

@@ -124,6 +124,26 @@ void ShardRecorder::consume(EpisodeTrace&& trace) {
   states_ += rows.size();
 }
 
+namespace {
+// The summary of a shard already written, read from its episode table.
+GenerateSummary summary_of_shard(const std::string& path, const EnvConfig& config) {
+  const dataset::ShardReader reader(path);
+  GenerateSummary s;
+  s.shard = path;
+  s.kept = true;
+  s.episodes = reader.episodes().size();
+  s.states = reader.num_steps();
+  for (const auto& e : reader.episodes()) {
+    s.successes += e.outcome == to_string(Outcome::Success);
+    s.wrong_object += e.outcome == to_string(Outcome::WrongObject);
+    s.timeouts += e.outcome == to_string(Outcome::Timeout);
+  }
+  s.bytes_on_disk = std::filesystem::file_size(path);
+  s.raw_frame_bytes = s.states * static_cast<uint64_t>(config.height) * config.width * 3;
+  return s;
+}
+}  // namespace
+
 std::string GenerateSummary::to_string() const {
   const double n = episodes > 0 ? static_cast<double>(episodes) : 1;
   char b[512];
@@ -147,6 +167,9 @@ std::string generation_config_json(const GenerateOptions& o, const Policy& oracl
                                {"learner", learner ? nlohmann::json(learner->name()) : nlohmann::json(nullptr)},
                                {"beta", beta},
                                {"round", round}};
+  // Only a part of a run (one rank's share) names its first episode, so a whole run's
+  // config, and with it its shard's name, is what it always was.
+  if (o.first_episode > 0) generation["first_episode"] = o.first_episode;
   return nlohmann::json{{"env", o.config.to_json()}, {"generation", generation}}.dump();
 }
 
@@ -163,6 +186,8 @@ GenerateSummary record_shard(const GenerateOptions& o, Policy& oracle, Policy* l
   o.config.validate();
   if (o.episodes < 1 || o.episodes > kMaxEpisodesPerRun)
     throw std::invalid_argument("episodes must be in [1, 2^24], got " + std::to_string(o.episodes));
+  if (o.first_episode > kMaxEpisodesPerRun - o.episodes)
+    throw std::invalid_argument("episodes must end by 2^24, got first episode " + std::to_string(o.first_episode));
   if (o.seed >> 32) throw std::invalid_argument("seed must be below 2^32, got " + std::to_string(o.seed));
   if (o.out_dir.empty()) throw std::invalid_argument("no output folder given");
   if (round < 0) throw std::invalid_argument("round must be >= 0, got " + std::to_string(round));
@@ -178,6 +203,7 @@ GenerateSummary record_shard(const GenerateOptions& o, Policy& oracle, Policy* l
   if (ec || !fs::is_directory(o.out_dir))
     throw std::runtime_error("cannot create dataset folder " + o.out_dir + (ec ? ": " + ec.message() : ""));
   const std::string path = (fs::path(o.out_dir) / shard_file_name(o, config_json, round)).string();
+  if (fs::exists(path) && o.keep_existing) return summary_of_shard(path, o.config);
   if (fs::exists(path))
     throw std::runtime_error("shard " + path + " already exists (same mode, split, seed and config); "
                              "choose another --seed or --out");
@@ -206,7 +232,7 @@ GenerateSummary record_shard(const GenerateOptions& o, Policy& oracle, Policy* l
   }
   const EnvConfig config = o.config;
   const EpisodeSource source = [&](size_t i) {
-    return make_episode(config, o.mode, o.split, episode_seed(SeedStream::Train, o.seed, i));
+    return make_episode(config, o.mode, o.split, episode_seed(SeedStream::Train, o.seed, o.first_episode + i));
   };
   std::optional<ProgressLine> line;
   if (o.progress) line.emplace(o.episodes);

@@ -43,16 +43,21 @@ struct GenerateOptions {
   Mode mode = Mode::Easy;
   Split split = Split::Train;
   uint64_t episodes = 0;  // 1 .. 2^24; episode i has seed episode_seed(Train, seed, i)
+  uint64_t first_episode = 0;  // the run's episodes are first_episode .. first_episode + episodes - 1
   uint64_t seed = 0;      // run seed, < 2^32
   std::string out_dir;    // dataset folder; created when missing
   std::string oracle = "direct";  // oracle variant (oracle/oracle.hpp), used by generate_shard
   int threads = 0;       // 0: all cores
   int batch_size = 16;   // episodes in lockstep per thread; small keeps frames in flight few
   bool progress = false; // progress line on stderr (redrawn on a TTY, else every few seconds)
+  // A shard of the same name already there is kept instead of refused: the same name is the
+  // same config, so it holds what this run would write (a rerun of a job stopped part-way).
+  bool keep_existing = false;
 };
 
 struct GenerateSummary {
   std::string shard;  // path of the committed shard
+  bool kept = false;  // an existing shard was kept (GenerateOptions::keep_existing); times are 0
   uint64_t episodes = 0, states = 0;
   uint64_t successes = 0, wrong_object = 0, timeouts = 0;
   double seconds = 0;          // wall time, end to end

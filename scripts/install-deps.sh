@@ -2,7 +2,8 @@
 # Installs the Debian packages raygate needs; quiet and quick when they are all present.
 set -euo pipefail
 packages=(cmake g++ make pkg-config libeigen3-dev libopencv-dev libhdf5-dev libceres-dev
-          libgtest-dev libcli11-dev nlohmann-json3-dev libdeflate-dev libopenblas-dev python3-h5py python3-numpy
+          libgtest-dev libcli11-dev nlohmann-json3-dev libdeflate-dev libopenblas-dev openmpi-bin libopenmpi-dev
+          python3-h5py python3-numpy
           "$@")
 missing=()
 for p in "${packages[@]}"; do

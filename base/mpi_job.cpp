@@ -1,0 +1,78 @@
+#include "base/mpi_job.hpp"
+
+// The C API only: Open MPI's deprecated C++ bindings would need their own library.
+#define OMPI_SKIP_MPICXX 1
+#define MPICH_SKIP_MPICXX 1
+#include <mpi.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <stdexcept>
+
+namespace raygate::mpi {
+namespace {
+
+// Open MPI's mpirun sets OMPI_COMM_WORLD_SIZE, PMIx launchers (Open MPI 4+, srun
+// --mpi=pmix) PMIX_RANK, and srun with PMI-2 PMI_SIZE.
+bool launched_by_mpi() {
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE"})
+    if (std::getenv(name)) return true;
+  return false;
+}
+
+bool initialised = false;
+
+void check(int rc, const char* what) {
+  if (rc != MPI_SUCCESS) throw std::runtime_error(std::string("MPI: ") + what + " failed");
+}
+
+}  // namespace
+
+const Job& job() {
+  static const Job j = [] {
+    Job r;
+    if (!launched_by_mpi()) return r;
+    int provided = 0;
+    // Each rank's OpenMP and rollout threads never call MPI; only the main thread does.
+    check(MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided), "MPI_Init_thread");
+    initialised = true;
+    // A failing call then returns its error instead of aborting with MPI's own text, and
+    // raygate stops the job with one line naming the cause.
+    MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
+    check(MPI_Comm_rank(MPI_COMM_WORLD, &r.rank), "MPI_Comm_rank");
+    check(MPI_Comm_size(MPI_COMM_WORLD, &r.size), "MPI_Comm_size");
+    return r;
+  }();
+  return j;
+}
+
+void finish() {
+  if (!initialised) return;
+  initialised = false;
+  MPI_Finalize();
+}
+
+void abort_job(int code) {
+  if (initialised && job().parallel()) MPI_Abort(MPI_COMM_WORLD, code);
+  finish();
+  std::exit(code);
+}
+
+void sum(std::vector<uint64_t>& values) {
+  if (!job().parallel() || values.empty()) return;
+  check(MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_UINT64_T, MPI_SUM,
+                      MPI_COMM_WORLD),
+        "MPI_Allreduce");
+}
+
+Share share_of(uint64_t total, int rank, int size) {
+  if (size < 1 || rank < 0 || rank >= size) throw std::invalid_argument("rank outside the job");
+  const uint64_t n = static_cast<uint64_t>(size);
+  const auto begin = [&](int r) {
+    const uint64_t u = static_cast<uint64_t>(r);
+    return total / n * u + std::min(u, total % n);
+  };
+  return {begin(rank), begin(rank + 1) - begin(rank)};
+}
+
+}  // namespace raygate::mpi
