@@ -3,6 +3,7 @@
 set -euo pipefail
 packages=(cmake g++ make pkg-config libeigen3-dev libopencv-dev libhdf5-dev libceres-dev
           libgtest-dev libcli11-dev nlohmann-json3-dev libdeflate-dev libopenblas-dev python3-h5py python3-numpy
+          python3-venv python3-pytest pybind11-dev
           "$@")
 missing=()
 for p in "${packages[@]}"; do

@@ -24,9 +24,10 @@ jobs=${JOBS:-$(nproc)}
 t0=$(date +%s)
 # -O1 keeps the instrumented suite fast enough, and -g1 (line tables, enough for the
 # reports' stack traces) halves the build against -g; native code paths stay on (the
-# AVX-512 kernels are what runs in production).
+# AVX-512 kernels are what runs in production). No Python module: an instrumented one would
+# need libasan preloaded into the interpreter; the C++ under it is what the suites cover.
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
-  -DRAYGATE_SANITIZE=ON >/dev/null
+  -DRAYGATE_SANITIZE=ON -DRAYGATE_PYTHON=OFF >/dev/null
 if [ -n "$filter" ]; then
   # Only the test executables the filter can select (and raygate, which they run).
   targets=$(find tests -name '*_test.cpp' -printf '%f\n' | sed 's/\.cpp$//' | grep -E "$filter" || true)

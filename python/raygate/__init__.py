@@ -1,0 +1,15 @@
+"""raygate from Python: the C++ raycaster world, its oracle and evaluation as a Gymnasium
+environment (docs/python.md)."""
+import gymnasium as _gym
+
+from . import _core
+from ._core import __version__, episode_seed, vocabulary, instructions
+from .env import ACTIONS, MODES, STREAMS, Env, eval_stream
+
+__all__ = ["Env", "ACTIONS", "MODES", "STREAMS", "episode_seed", "eval_stream", "vocabulary", "instructions"]
+
+# gymnasium.make("raygate/Navigate-easy-v0", ...)
+for _mode in MODES:
+    _id = f"raygate/Navigate-{_mode}-v0"
+    if _id not in _gym.registry:
+        _gym.register(id=_id, entry_point="raygate.env:Env", kwargs={"mode": _mode})
