@@ -5,8 +5,9 @@ import gymnasium as _gym
 from . import _core
 from ._core import __version__, episode_seed, vocabulary, instructions
 from .env import ACTIONS, MODES, STREAMS, Env, eval_stream
+from .vec_env import VecEnv
 
-__all__ = ["Env", "ACTIONS", "MODES", "STREAMS", "episode_seed", "eval_stream", "vocabulary", "instructions"]
+__all__ = ["Env", "VecEnv", "ACTIONS", "MODES", "STREAMS", "episode_seed", "eval_stream", "vocabulary", "instructions"]
 
 # gymnasium.make("raygate/Navigate-easy-v0", ...)
 for _mode in MODES:

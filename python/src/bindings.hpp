@@ -16,6 +16,7 @@ namespace raygate::python {
 namespace py = pybind11;
 
 void bind_env(py::module_& m);      // env_binding.cpp
+void bind_vec_env(py::module_& m);  // vec_env_binding.cpp
 void bind_catalog(py::module_& m);  // catalog_binding.cpp
 
 Mode mode_of(const std::string& s);

@@ -6,4 +6,5 @@ PYBIND11_MODULE(_core, m) {
   m.attr("__version__") = RAYGATE_VERSION;
   raygate::python::bind_catalog(m);
   raygate::python::bind_env(m);
+  raygate::python::bind_vec_env(m);
 }
