@@ -7,7 +7,18 @@ from ._core import __version__, episode_seed, vocabulary, instructions
 from .env import ACTIONS, MODES, STREAMS, Env, eval_stream
 from .vec_env import VecEnv
 
-__all__ = ["Env", "VecEnv", "ACTIONS", "MODES", "STREAMS", "episode_seed", "eval_stream", "vocabulary", "instructions"]
+# The parts that need PyTorch load on first use, so `import raygate` stays light.
+_lazy = {"Dataset": ".dataset"}
+
+
+def __getattr__(name):
+    if name in _lazy:
+        import importlib
+        return getattr(importlib.import_module(_lazy[name], __name__), name)
+    raise AttributeError(f"module 'raygate' has no attribute {name!r}")
+
+
+__all__ = ["Env", "VecEnv", "Dataset", "ACTIONS", "MODES", "STREAMS", "episode_seed", "eval_stream", "vocabulary", "instructions"]
 
 # gymnasium.make("raygate/Navigate-easy-v0", ...)
 for _mode in MODES:
