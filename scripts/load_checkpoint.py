@@ -7,7 +7,9 @@
         also runs PyTorch on every state that `raygate predict` wrote to preds.h5 and checks
         the probabilities (and GA attention) agree; exits 1 if they do not.
 
-Needs h5py, numpy and (for the module) torch; see docs/checkpoint.md.
+Needs h5py, numpy and (for the module) torch; see docs/checkpoint.md. The module is the
+package's (python/raygate/network.py); from Python, raygate.load_checkpoint(path) does the
+same with the CLI's own checks (docs/python.md).
 """
 import argparse
 import glob
@@ -29,59 +31,17 @@ def read_checkpoint(path):
 
 
 def build_module(attrs):
-    import torch
-    from torch import nn
+    """The package's RaygateNet (python/raygate/network.py), loaded from its file so this
+    script runs without the built extension (raygate.load_checkpoint is the package's way)."""
+    import importlib.util
 
-    kind = attrs["model_kind"]
+    here = os.path.dirname(os.path.abspath(__file__))
+    spec = importlib.util.spec_from_file_location("raygate_network",
+                                                  os.path.join(here, "..", "python", "raygate", "network.py"))
+    network = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(network)
     vocab = json.loads(attrs["vocabulary"])
-    height, width = int(attrs["image_height"]), int(attrs["image_width"])
-
-    class Net(nn.Module):
-        """The paper's imitation network: conv stack, GRU instruction encoder, then either
-        Gated-Attention (sigmoid(attention(h)) scales each feature map) or concatenation."""
-
-        def __init__(self):
-            super().__init__()
-            self.conv1 = nn.Conv2d(3, 128, 8, stride=4)
-            self.conv2 = nn.Conv2d(128, 64, 4, stride=2)
-            self.conv3 = nn.Conv2d(64, 64, 4, stride=2)
-            self.embedding = nn.Embedding(len(vocab), 32)
-            self.gru = nn.GRU(32, 256, batch_first=True)
-            with torch.no_grad():
-                probe = self.features(torch.zeros(1, 3, height, width))
-            channels, positions = probe.shape[1], probe.shape[2] * probe.shape[3]
-            if kind == "ga":
-                self.attention = nn.Linear(256, channels)
-                fc_in = channels * positions
-            else:
-                fc_in = channels * positions + 256
-            self.fc = nn.Linear(fc_in, 512)
-            self.policy = nn.Linear(512, 3)
-
-        def features(self, images):
-            x = torch.relu(self.conv1(images))
-            x = torch.relu(self.conv2(x))
-            return torch.relu(self.conv3(x))
-
-        def forward(self, images, tokens):
-            """images [B,3,H,W] in [0,1]; tokens: list of B lists of token ids
-            -> (probabilities [B,3], attention [B,64] or None)"""
-            x = self.features(images)
-            hidden = []
-            for t in tokens:  # instructions differ in length: run each on its own
-                _, h = self.gru(self.embedding(torch.tensor([t], dtype=torch.long)))
-                hidden.append(h[0, 0])
-            h = torch.stack(hidden)
-            attention = None
-            if kind == "ga":
-                attention = torch.sigmoid(self.attention(h))
-                x = (x * attention[:, :, None, None]).flatten(1)
-            else:
-                x = torch.cat([x.flatten(1), h], dim=1)
-            x = torch.relu(self.fc(x))
-            return torch.softmax(self.policy(x), dim=1), attention
-
-    return Net()
+    return network.RaygateNet(attrs["model_kind"], len(vocab), int(attrs["image_height"]), int(attrs["image_width"]))
 
 
 def load(path):

@@ -72,11 +72,10 @@ void LearnedPolicy::act(const std::vector<Observation>& batch, std::vector<Actio
     for (size_t i = 0; i < n; ++i) {
       const Observation& o = batch[begin + i];
       const float* pi = p + i * classes;
-      // The salt keeps these coins apart from the DAgger mixture's (generator/mixture_policy).
       const int step = o.state ? o.state->steps : 0;
       const int a = choice_ == ActionChoice::greedy
                         ? argmax(pi, classes)
-                        : draw(pi, classes, step_coin(o.episode->seed, step, 0xBB67AE8584CAA73Bull));
+                        : draw(pi, classes, step_coin(o.episode->seed, step, kActionCoinSalt));
       actions[begin + i] = static_cast<Action>(a);
     }
   }

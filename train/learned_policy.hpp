@@ -56,5 +56,9 @@ int argmax(const float* values, int n);
 // The index whose cumulative probability first exceeds `coin` in [0, 1) (the last index if
 // rounding leaves the sum below the coin).
 int draw(const float* probabilities, int n, double coin);
+// The salt of the sampled action's coin, step_coin(episode seed, step, salt): it keeps these
+// coins apart from the DAgger mixture's (generator/mixture_policy). raygate.evaluate draws
+// with the same coins.
+inline constexpr uint64_t kActionCoinSalt = 0xBB67AE8584CAA73Bull;
 
 }  // namespace raygate::train

@@ -18,6 +18,7 @@ namespace py = pybind11;
 void bind_env(py::module_& m);      // env_binding.cpp
 void bind_vec_env(py::module_& m);  // vec_env_binding.cpp
 void bind_catalog(py::module_& m);  // catalog_binding.cpp
+void bind_checkpoint(py::module_& m);  // checkpoint_binding.cpp
 
 Mode mode_of(const std::string& s);
 Split split_of(const std::string& s);

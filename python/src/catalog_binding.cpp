@@ -3,7 +3,10 @@
 #include <nlohmann/json.hpp>
 #include <pybind11/stl.h>
 
+#include "eval/accuracy.hpp"
+#include "generator/random.hpp"
 #include "python/src/bindings.hpp"
+#include "train/learned_policy.hpp"
 
 namespace raygate::python {
 
@@ -25,6 +28,17 @@ void bind_catalog(py::module_& m) {
       },
       py::arg("stream"), py::arg("run_seed"), py::arg("index"),
       "stream << 56 | run_seed << 24 | index, as the CLI derives its maps");
+  m.def(
+      "action_coin", [](uint64_t seed, int step) { return step_coin(seed, step, train::kActionCoinSalt); },
+      py::arg("episode_seed"), py::arg("step"),
+      "The coin in [0, 1) `raygate eval --actions sample` draws the action of this state with");
+  m.def(
+      "wilson_interval",
+      [](uint64_t successes, uint64_t trials) {
+        const Interval i = wilson_interval(successes, trials);
+        return std::pair{i.low, i.high};
+      },
+      py::arg("successes"), py::arg("trials"), "95% Wilson score interval, as raygate eval reports it");
   m.def("default_config", [] { return EnvConfig{}.to_json().dump(); }, "EnvConfig defaults as JSON text");
   m.attr("max_episodes_per_run") = kMaxEpisodesPerRun;
 }

@@ -7,4 +7,5 @@ PYBIND11_MODULE(_core, m) {
   raygate::python::bind_catalog(m);
   raygate::python::bind_env(m);
   raygate::python::bind_vec_env(m);
+  raygate::python::bind_checkpoint(m);
 }

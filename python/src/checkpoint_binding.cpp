@@ -1,0 +1,76 @@
+// Checkpoints from Python through the C++ reader and writer (train/checkpoint.hpp), so a file
+// raygate.save_checkpoint writes is one `raygate eval`, `predict` and `attention` accept:
+// same atomic write, checksums, model config, and the same name and shape checks.
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <nlohmann/json.hpp>
+
+#include "python/src/bindings.hpp"
+#include "train/checkpoint.hpp"
+#include "train/model_state.hpp"
+
+namespace raygate::python {
+namespace {
+
+// CheckpointError and the model's size checks as ValueError: the file or module is wrong.
+template <class F>
+auto checked(F&& f) {
+  try {
+    return f();
+  } catch (const std::invalid_argument&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    throw std::invalid_argument(e.what());
+  }
+}
+
+using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+void write_checkpoint(const std::string& path, const std::string& kind, int height, int width,
+                      const py::dict& sizes, const std::vector<std::pair<std::string, FloatArray>>& tensors,
+                      int epoch, const std::string& train_config_json) {
+  checked([&] {
+    train::ModelConfig m;
+    m.kind = train::parse_model_kind(kind);
+    m.height = height;
+    m.width = width;
+    m.vocabulary = static_cast<int>(train::model_vocabulary().size());
+    for (auto [key, field] : {std::pair{"embedding", &m.embedding}, {"hidden", &m.hidden}, {"fc", &m.fc},
+                              {"actions", &m.actions}})
+      if (sizes.contains(key)) *field = sizes[key].cast<int>();
+    m.validate();
+    train::Checkpoint c;
+    c.model_kind = train::model_kind_name(m.kind);
+    c.vocabulary = train::model_vocabulary();
+    c.height = height;
+    c.width = width;
+    c.epoch = epoch;
+    c.model_config_json = m.to_json();
+    c.train_config_json = train_config_json;
+    c.tool_version = RAYGATE_VERSION;
+    for (const auto& [name, a] : tensors) {
+      train::NamedTensor t{name, {}, {}};
+      for (py::ssize_t d = 0; d < a.ndim(); ++d) t.shape.push_back(static_cast<uint64_t>(a.shape(d)));
+      t.values.assign(a.data(), a.data() + a.size());
+      c.parameters.push_back(std::move(t));
+    }
+    train::Model model(m);  // the network the CLI will build: every name and shape must fit it
+    train::load_parameters(path, c, model);
+    train::save_checkpoint(path, c);
+    return 0;
+  });
+}
+
+}  // namespace
+
+void bind_checkpoint(py::module_& m) {
+  m.def(
+      "check_checkpoint", [](const std::string& path) { checked([&] { return train::load_model(path) != nullptr; }); },
+      py::arg("path"), "Loads the checkpoint as the CLI does; ValueError naming the file when it cannot");
+  m.def("write_checkpoint", &write_checkpoint, py::arg("path"), py::arg("kind"), py::arg("height"), py::arg("width"),
+        py::arg("sizes"), py::arg("tensors"), py::arg("epoch"), py::arg("train_config_json"),
+        "Writes a checkpoint of these state_dict tensors after checking them against the C++ network");
+}
+
+}  // namespace raygate::python
