@@ -40,15 +40,17 @@ class RaygateNet(nn.Module):
         return torch.relu(self.conv3(x))
 
     def instruction(self, tokens) -> torch.Tensor:
-        """tokens: B lists of token ids, or an int tensor [B, L] padded with -1 -> [B, hidden].
-        Instructions differ in length: each runs through the GRU on its own (no padding enters)."""
-        hidden = []
-        for t in tokens:
-            t = torch.as_tensor(t, dtype=torch.long)
-            t = t[t >= 0]
-            _, h = self.gru(self.embedding(t[None]))
-            hidden.append(h[0, 0])
-        return torch.stack(hidden)
+        """tokens: B token-id lists or arrays, or an int tensor [B, L] padded with -1 -> [B, hidden]:
+        the GRU's last hidden state after each instruction's own words (packed, so no padding
+        enters)."""
+        rows = [torch.as_tensor(t, dtype=torch.long).flatten() for t in tokens]
+        rows = [t[t >= 0] for t in rows]
+        lengths = torch.tensor([len(t) for t in rows])
+        padded = nn.utils.rnn.pad_sequence(rows, batch_first=True)
+        packed = nn.utils.rnn.pack_padded_sequence(self.embedding(padded), lengths, batch_first=True,
+                                                   enforce_sorted=False)
+        _, h = self.gru(packed)
+        return h[0]
 
     def logits(self, images: torch.Tensor, tokens):
         """images [B,3,H,W] in [0,1] -> (logits [B,actions], attention [B,64] or None)."""
