@@ -5,6 +5,7 @@
 // maps played do not depend on thread timing.
 #include <omp.h>
 
+#include <exception>
 #include <memory>
 #include <string>
 #include <vector>
@@ -85,10 +86,11 @@ class Games {
     int64_t *act = oracle.mutable_data(), *st = steps.mutable_data();
     uint64_t* es = episode_seeds.mutable_data();
     const size_t frame = world_->renderer.frame_bytes();
+    std::exception_ptr error;  // an exception must not leave an OpenMP region: rethrown after it
     {
       py::gil_scoped_release free_python;
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
-      for (int i = 0; i < n; ++i) {
+      for (int i = 0; i < n; ++i) try {
         Game& g = games_[i];
         if (restart[i]) {
           g.reset(seeds[i]);
@@ -103,8 +105,12 @@ class Games {
         st[i] = g.state().steps;
         es[i] = g.episode().seed;
         g.draw(img + i * frame);
+      } catch (...) {
+#pragma omp critical(raygate_games_error)
+        if (!error) error = std::current_exception();
       }
     }
+    if (error) std::rethrow_exception(error);
     py::list instructions, tokens, outcomes;
     py::array_t<bool> has_outcome(n);
     py::array_t<int64_t> instruction_ids(n);

@@ -74,6 +74,8 @@ def test_vec_env_bad_input_raises():
         vec.step([0, 1, 2])
     with pytest.raises(ValueError, match="action must be 0"):
         vec.step([0, 7])
+    with pytest.raises(ValueError, match="at most 2\\^24 episodes"):
+        vec.reset(options={"episode_index": 2**24 - 1})  # the second sub-environment's is past the stream
     with pytest.raises(ValueError, match="num_envs must be positive"):
         raygate.VecEnv(0)
     with pytest.raises(ValueError, match="unknown mode"):
