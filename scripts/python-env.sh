@@ -5,7 +5,7 @@
 # quick when everything is present. CMake builds the module for .venv/bin/python.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh
+bash scripts/install-deps.sh python3-torch
 venv=${RAYGATE_VENV:-.venv}
 pypi=(gymnasium==1.2.3)
 [ -x "$venv/bin/python" ] || /usr/bin/python3 -m venv --system-site-packages "$venv"
