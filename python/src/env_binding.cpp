@@ -93,10 +93,7 @@ void bind_env(py::module_& m) {
       .def("oracle_action", &SingleGame::oracle_action, "The oracle's action for the current state (-1 when done)")
       .def_property_readonly("instruction", [](const SingleGame& g) { return g.instruction().text; })
       .def_property_readonly("instruction_id", [](const SingleGame& g) { return g.instruction().id; })
-      .def_property_readonly("tokens", [](const SingleGame& g) {
-        const std::vector<int>& t = g.instruction().tokens;
-        return py::array_t<int64_t>(py::ssize_t(t.size()), std::vector<int64_t>(t.begin(), t.end()).data());
-      })
+      .def_property_readonly("tokens", [](const SingleGame& g) { return token_array(g.instruction().tokens); })
       .def_property_readonly("episode_seed", [](const SingleGame& g) { return g.game().episode().seed; })
       .def_property_readonly("steps", [](const SingleGame& g) { return g.game().state().steps; })
       .def_property_readonly("outcome", [](const SingleGame& g) { return std::string(to_string(g.game().state().outcome)); })

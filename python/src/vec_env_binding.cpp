@@ -117,8 +117,7 @@ class Games {
     for (int i = 0; i < n; ++i) {
       const Instruction& in = Catalog::standard().instruction(games_[i].episode().instruction_id);
       instructions.append(in.text);
-      tokens.append(py::array_t<int64_t>(py::ssize_t(in.tokens.size()),
-                                         std::vector<int64_t>(in.tokens.begin(), in.tokens.end()).data()));
+      tokens.append(token_array(in.tokens));
       const bool done = games_[i].state().done();
       outcomes.append(done ? py::object(py::str(to_string(games_[i].state().outcome))) : py::object(py::none()));
       has_outcome.mutable_data()[i] = done;

@@ -80,3 +80,39 @@ def test_vec_env_bad_input_raises():
         raygate.VecEnv(0)
     with pytest.raises(ValueError, match="unknown mode"):
         raygate.VecEnv(2, mode="nightmare")
+
+
+def test_vec_env_step_releases_the_gil():
+    """With a switch interval far longer than the test, a thread that never blocks keeps the
+    GIL except where it is released: the main thread can see the stepping thread inside the
+    C++ step only if the step lets go of the GIL (without gil_scoped_release it sees 0; the
+    step builds its arrays in place, as numpy's copies would release the GIL themselves)."""
+    import sys
+    import threading
+    import time
+
+    vec = raygate.VecEnv(256, seed=2, threads=1, **SMALL)
+    vec.reset()
+    forward = np.full(256, 2, dtype=np.int64)  # made beforehand: numpy may release the GIL itself
+    state = {"inside": False, "done": False}
+    seen_inside = 0
+
+    def stepper():
+        for _ in range(40):
+            state["inside"] = True
+            vec._games.step(forward)  # the C++ step alone, no numpy around it
+            state["inside"] = False
+        state["done"] = True
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(30.0)
+    try:
+        t = threading.Thread(target=stepper)
+        t.start()
+        while not state["done"]:
+            seen_inside += state["inside"]
+            time.sleep(0.0002)  # blocks, so lets the stepper have the GIL
+        t.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert seen_inside > 0
