@@ -60,7 +60,7 @@ void add_eval(CLI::App& root) {
   cmd->add_option("--batch", f->batch, "episodes stepped in lockstep")->capture_default_str();
   cmd->add_flag("--json", f->json, "print one JSON object (keys accuracy, ci_low, ci_high, episodes, mean_length, "
                                    "wrong_object_rate, timeout_rate, looped_timeout_rate, mode, split, policy, "
-                                   "by_target_type, by_instruction)");
+                                   "by_target_type, by_instruction, and per episode in order: outcomes, lengths)");
   cmd->add_option("--video", f->video,
                   "record the first --video-episodes episodes: first-person frames beside the bird's-eye map with "
                   "the trajectory, instruction and outcome captioned; out.mp4 (mp4v; a PNG strip if no writer "
@@ -98,7 +98,11 @@ void add_eval(CLI::App& root) {
       std::fprintf(stderr, "wrote %s: %d frames of %d episodes%s\n", v.path.c_str(), v.frames, video->episodes(),
                    v.fell_back ? " (no mp4 writer: PNG strip instead)" : "");
     }
-    if (f->json) std::printf("%s\n", r.to_json().dump().c_str());
+    if (f->json) {
+      nlohmann::json j = r.to_json();
+      j.update(r.per_episode_json());
+      std::printf("%s\n", j.dump().c_str());
+    }
     else {
       if (!f->checkpoint.empty())
         std::printf("actions: %s\n", f->actions == "sample"

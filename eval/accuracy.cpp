@@ -54,6 +54,7 @@ AccuracyReport summarize(const std::vector<EpisodeResult>& results, const std::s
   r.mean_length = length / n;
   r.wrong_object_rate = r.wrong_object / n;
   r.timeout_rate = r.timeouts / n;
+  r.results = results;
   return r;
 }
 
@@ -86,6 +87,15 @@ std::vector<InstructionScore> score_by_instruction(const std::vector<EpisodeResu
   std::vector<InstructionScore> scores;
   for (auto& [id, s] : by_id) scores.push_back(std::move(s));
   return scores;
+}
+
+nlohmann::json AccuracyReport::per_episode_json() const {
+  nlohmann::json outcomes = nlohmann::json::array(), lengths = nlohmann::json::array();
+  for (const EpisodeResult& e : results) {
+    outcomes.push_back(to_string(e.outcome));
+    lengths.push_back(e.length);
+  }
+  return {{"outcomes", outcomes}, {"lengths", lengths}};
 }
 
 nlohmann::json AccuracyReport::to_json() const {

@@ -68,12 +68,17 @@ struct AccuracyReport {
   std::vector<TypeScore> by_target_type;  // filled by evaluate_accuracy, in catalog type order
   // Filled by evaluate_accuracy: the instructions evaluated, in instruction id order.
   std::vector<InstructionScore> by_instruction;
+  std::vector<EpisodeResult> results;  // per episode, in episode order (summarize keeps them)
 
   // {"accuracy", "ci_low", "ci_high", "episodes", "mean_length", "wrong_object_rate",
   //  "timeout_rate", "looped_timeout_rate", "mode", "split", "policy",
   //  "by_target_type": {type: {episodes, successes, accuracy}},
   //  "by_instruction": {text: {episodes, successes, accuracy}}, ...}
   nlohmann::json to_json() const;
+  // {"outcomes": [outcome per episode], "lengths": [actions per episode]}, in episode order:
+  // what `raygate eval --json` adds, so that another evaluation of the same maps (Python's
+  // raygate.evaluate) can be compared episode by episode.
+  nlohmann::json per_episode_json() const;
   std::string to_text() const;  // a few readable lines, with the five hardest instructions
 };
 

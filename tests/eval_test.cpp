@@ -213,6 +213,19 @@ TEST(EvalCommand, PrintsOneJsonObject) {
   EXPECT_LE(j.at("ci_low").get<double>(), j.at("accuracy").get<double>());
   EXPECT_EQ(j.at("split"), "test");
   EXPECT_EQ(j.at("policy"), "oracle-direct");
+  // Per episode, in order: as many as evaluated, adding up to the summary.
+  const auto& outcomes = j.at("outcomes");
+  const auto& lengths = j.at("lengths");
+  ASSERT_EQ(outcomes.size(), 100u);
+  ASSERT_EQ(lengths.size(), 100u);
+  int successes = 0;
+  double length = 0;
+  for (size_t i = 0; i < 100; ++i) {
+    successes += outcomes[i] == "success";
+    length += lengths[i].get<int>();
+  }
+  EXPECT_EQ(successes, j.at("successes").get<int>());
+  EXPECT_DOUBLE_EQ(length / 100, j.at("mean_length").get<double>());
   const CommandRun text = run_binary("eval --policy oracle --oracle scan --mode easy --episodes 20");
   ASSERT_EQ(text.status, 0) << text.err;
   EXPECT_NE(text.out.find("Wilson"), std::string::npos) << text.out;

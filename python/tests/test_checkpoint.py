@@ -79,6 +79,9 @@ def test_python_and_cli_greedy_evaluations_agree(tmp_path, cli_json, kind, mode)
     assert py["episode_seeds"] == [raygate.episode_seed("mt-eval", seed, i) for i in range(episodes)]
     for key in ("accuracy", "ci_low", "ci_high", "mean_length", "wrong_object_rate", "timeout_rate"):
         assert py[key] == pytest.approx(cli[key], abs=1e-12), key
+    # Episode for episode: the same outcome after the same number of actions.
+    assert py["outcomes"] == cli["outcomes"]
+    assert py["lengths"] == cli["lengths"]
     # Per instruction: which episodes succeeded, grouped as the CLI reports them.
     by_text = {}
     for s, o in zip(py["episode_seeds"], py["outcomes"]):
@@ -106,6 +109,7 @@ def test_evaluate_sampled_actions_agree_with_the_cli(tmp_path, cli_json):
     # of at most 30 steps that is far less likely than one in a thousand.
     assert py["mean_length"] == pytest.approx(cli["mean_length"], abs=1e-12)
     assert py["accuracy"] == pytest.approx(cli["accuracy"], abs=1e-12)
+    assert py["outcomes"] == cli["outcomes"] and py["lengths"] == cli["lengths"]
 
 
 def test_evaluate_with_a_callable_plays_the_eval_maps():
