@@ -48,6 +48,8 @@ if(RAYGATE_BUILD_TESTS)
              COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python
                      RAYGATE_BINARY=$<TARGET_FILE:raygate> OMP_WAIT_POLICY=passive
                      ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${t})
-    set_tests_properties(python_${name} PROPERTIES TIMEOUT 900 LABELS python)
+    # A high COST starts them first: the examples train for minutes, and started last they
+    # would run alone at the end of the suite.
+    set_tests_properties(python_${name} PROPERTIES TIMEOUT 900 LABELS python COST 1000)
   endforeach()
 endif()

@@ -2,8 +2,9 @@
 # The test suite under AddressSanitizer and UndefinedBehaviorSanitizer: configures with
 # -DRAYGATE_SANITIZE=ON into build-asan (or $RAYGATE_ASAN_BUILD_DIR), builds, and runs
 # CTest. Any sanitizer report fails the test it happens in (UBSan does not recover; ASan
-# aborts). By default the suites labelled whole-run (tests/CMakeLists.txt) are left out:
-# instrumented, their whole training runs alone take longer than the rest of the suite.
+# aborts). By default the suites labelled whole-run (tests/CMakeLists.txt) are neither built
+# nor run: instrumented, their whole training runs alone take longer than the rest of the
+# suite.
 #
 #   scripts/sanitize.sh                       # every test but the whole-run suites (CI)
 #   scripts/sanitize.sh --all                 # every test
@@ -13,11 +14,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 filter=${1:-}
-exclude=(-LE whole-run)
+whole_run=OFF
 if [ "$filter" = --all ]; then
   filter=
-  exclude=()
+  whole_run=ON
 fi
+[ -z "$filter" ] || whole_run=ON  # a regular expression may name a whole-run suite
 build=${RAYGATE_ASAN_BUILD_DIR:-build-asan}
 jobs=${JOBS:-$(nproc)}
 
@@ -27,7 +29,7 @@ t0=$(date +%s)
 # AVX-512 kernels are what runs in production). No Python module: an instrumented one would
 # need libasan preloaded into the interpreter; the C++ under it is what the suites cover.
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
-  -DRAYGATE_SANITIZE=ON -DRAYGATE_PYTHON=OFF >/dev/null
+  -DRAYGATE_SANITIZE=ON -DRAYGATE_PYTHON=OFF -DRAYGATE_WHOLE_RUN_TESTS=$whole_run >/dev/null
 if [ -n "$filter" ]; then
   # Only the test executables the filter can select (and raygate, which they run).
   targets=$(find tests -name '*_test.cpp' -printf '%f\n' | sed 's/\.cpp$//' | grep -E "$filter" || true)
@@ -54,12 +56,12 @@ names = [t["name"] for t in json.load(sys.stdin)["tests"]
 print("^(" + "|".join(re.escape(n) for n in names) + ")$")' "$filter")
   ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1800 -R "$regex"
 else
-  ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1800 "${exclude[@]}"
+  ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1800
 fi
 rc=$?
 set -e
 t2=$(date +%s)
 scope=${filter:-all tests}
-[ ${#exclude[@]} -eq 0 ] || [ -n "$filter" ] || scope="all but whole-run"
+[ "$whole_run" = ON ] || [ -n "$filter" ] || scope="all but whole-run"
 echo "sanitize: build $((t1 - t0)) s, tests $((t2 - t1)) s ($scope), exit $rc"
 exit $rc

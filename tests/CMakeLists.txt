@@ -4,11 +4,15 @@
 # (scripts/sanitize.sh), their code paths being covered there by the smaller suites.
 set(whole_run_suites dagger_test mpi_generate_test reliability_diskfull_test reliability_kill_test
                      reliability_readers_test table_run_test)
+option(RAYGATE_WHOLE_RUN_TESTS "Build the whole-run suites (scripts/sanitize.sh leaves them out)" ON)
 find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${test_sources})
   get_filename_component(name ${src} NAME_WE)
+  if(name IN_LIST whole_run_suites AND NOT RAYGATE_WHOLE_RUN_TESTS)
+    continue()
+  endif()
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE raygate_bench raygate_eval raygate_train raygate_oracle
                         raygate_generator raygate_dataset raygate_base GTest::gtest GTest::gtest_main)
