@@ -102,7 +102,6 @@ VideoResult FrameSink::close() {
 // Episode recordings.
 
 namespace {
-constexpr int kMapPixels = 336;  // the map's side; the frame is enlarged to its height
 constexpr double kFramesPerSecond = 3;
 
 const char* outcome_text(Outcome o) {
@@ -123,9 +122,10 @@ const char* action_text(Action a) {
 }  // namespace
 
 cv::Mat compose_state(const EnvConfig& config, const Episode& episode, const uint8_t* rgb,
-                      const std::vector<Pose>& trajectory, const std::string& caption, const Catalog& catalog) {
+                      const std::vector<Pose>& trajectory, const std::string& caption, const Catalog& catalog,
+                      int map_pixels) {
   const cv::Mat frame = frame_to_bgr(rgb, config.width, config.height);
-  const cv::Mat map = draw_map(config, episode, trajectory.back(), &trajectory, kMapPixels, catalog);
+  const cv::Mat map = draw_map(config, episode, trajectory.back(), &trajectory, map_pixels, catalog);
   return with_caption(side_by_side(frame, map), caption);
 }
 

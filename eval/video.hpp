@@ -79,11 +79,14 @@ class EpisodeRecorder final : public RolloutSink {
   std::unique_ptr<FrameSink> sink_;  // opened at the first frame, when its size is known
 };
 
+// The map's side in the videos; the frame is enlarged to its height.
+inline constexpr int kVideoMapPixels = 336;
+
 // The composed picture of one state (BGR): frame (RGB HWC, config's size) beside the map of
 // `trajectory` (poses so far, the last one current), with `caption` beneath.
 cv::Mat compose_state(const EnvConfig& config, const Episode& episode, const uint8_t* rgb,
                       const std::vector<Pose>& trajectory, const std::string& caption,
-                      const Catalog& catalog = Catalog::standard());
+                      const Catalog& catalog = Catalog::standard(), int map_pixels = kVideoMapPixels);
 
 // "out.mp4" -> "out.png".
 std::string png_path_for(const std::string& path);

@@ -26,6 +26,13 @@ int draw(const float* probabilities, int n, double coin) {
   return n - 1;
 }
 
+int choose_action(const float* probabilities, int n, ActionChoice choice, uint64_t episode_seed, int step) {
+  // The salt keeps these coins apart from the DAgger mixture's (generator/mixture_policy).
+  constexpr uint64_t kActionCoinSalt = 0xBB67AE8584CAA73Bull;
+  return choice == ActionChoice::greedy ? argmax(probabilities, n)
+                                        : draw(probabilities, n, step_coin(episode_seed, step, kActionCoinSalt));
+}
+
 ActionChoice parse_action_choice(const std::string& name) {
   if (name == "greedy") return ActionChoice::greedy;
   if (name == "sample") return ActionChoice::sample;
@@ -73,10 +80,7 @@ void LearnedPolicy::act(const std::vector<Observation>& batch, std::vector<Actio
       const Observation& o = batch[begin + i];
       const float* pi = p + i * classes;
       const int step = o.state ? o.state->steps : 0;
-      const int a = choice_ == ActionChoice::greedy
-                        ? argmax(pi, classes)
-                        : draw(pi, classes, step_coin(o.episode->seed, step, kActionCoinSalt));
-      actions[begin + i] = static_cast<Action>(a);
+      actions[begin + i] = static_cast<Action>(choose_action(pi, classes, choice_, o.episode->seed, step));
     }
   }
 }

@@ -56,9 +56,8 @@ int argmax(const float* values, int n);
 // The index whose cumulative probability first exceeds `coin` in [0, 1) (the last index if
 // rounding leaves the sum below the coin).
 int draw(const float* probabilities, int n, double coin);
-// The salt of the sampled action's coin, step_coin(episode seed, step, salt): it keeps these
-// coins apart from the DAgger mixture's (generator/mixture_policy). raygate.evaluate draws
-// with the same coins.
-inline constexpr uint64_t kActionCoinSalt = 0xBB67AE8584CAA73Bull;
+// The action `choice` takes from a state's n probabilities: greedy the argmax, sample a draw
+// with the coin of (episode seed, step). What LearnedPolicy acts by, and raygate.evaluate.
+int choose_action(const float* probabilities, int n, ActionChoice choice, uint64_t episode_seed, int step);
 
 }  // namespace raygate::train

@@ -46,6 +46,15 @@ def env_config(width: int, height: int, config: dict | None) -> str:
     return json.dumps(c)
 
 
+def episode_index(options: dict[str, Any] | None) -> int | None:
+    """reset()'s one option, {"episode_index": k}: k, or None when not given."""
+    options = options or {}
+    unknown = set(options) - {"episode_index"}
+    if unknown:
+        raise ValueError(f"unknown reset option {sorted(unknown)[0]!r} (expected episode_index)")
+    return operator.index(options["episode_index"]) if "episode_index" in options else None
+
+
 def observation_space(width: int, height: int) -> spaces.Dict:
     texts = _core.instructions("train") + _core.instructions("test")
     charset = frozenset("".join(texts))
@@ -100,12 +109,9 @@ class Env(gym.Env):
             self._run_seed, self._index = _run_seed(seed), 0
         elif self._run_seed is None:
             self._run_seed = int(self.np_random.integers(2**32))
-        options = options or {}
-        unknown = set(options) - {"episode_index"}
-        if unknown:
-            raise ValueError(f"unknown reset option {sorted(unknown)[0]!r} (expected episode_index)")
-        if "episode_index" in options:
-            self._index = operator.index(options["episode_index"])
+        index = episode_index(options)
+        if index is not None:
+            self._index = index
         index = self._index
         self._index += 1
         image = self._game.reset(_core.episode_seed(self.stream, self._run_seed, index))

@@ -22,20 +22,11 @@ def torch_policy(net):
 
 
 def choose(probabilities: np.ndarray, episode_seeds, steps, actions: str) -> np.ndarray:
-    """greedy: the first most probable action (train/learned_policy.cpp's argmax); sample:
-    the action whose cumulative probability first exceeds the coin of (episode seed, step)."""
-    p = np.asarray(probabilities, dtype=np.float32)
-    if actions == "greedy":
-        return np.argmax(p, axis=1)
-    out = np.empty(len(p), dtype=np.int64)
-    for i, row in enumerate(p):
-        coin, total, out[i] = _core.action_coin(int(episode_seeds[i]), int(steps[i])), 0.0, len(row) - 1
-        for a, q in enumerate(row):
-            total += float(q)
-            if coin < total:
-                out[i] = a
-                break
-    return out
+    """greedy: the first most probable action; sample: the action whose cumulative
+    probability first exceeds the coin of (episode seed, step). The CLI's own choice
+    (train::choose_action)."""
+    return _core.choose_actions(probabilities, np.asarray(episode_seeds, dtype=np.uint64),
+                                np.asarray(steps, dtype=np.int64), actions)
 
 
 def evaluate(policy, mode: str, split: str = "train", episodes: int = 500, seed: int = 0, actions: str = "sample",

@@ -9,7 +9,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from .env import MODES, SPLITS, STREAMS, _choice, _run_seed, env_config, observation_space
+from .env import MODES, SPLITS, STREAMS, _choice, _run_seed, env_config, episode_index, observation_space
 
 
 class VecEnv(VectorEnv):
@@ -46,11 +46,7 @@ class VecEnv(VectorEnv):
             self._run_seed = _run_seed(seed)
         elif self._run_seed is None:
             self._run_seed = int(np.random.SeedSequence().generate_state(1)[0])
-        options = options or {}
-        unknown = set(options) - {"episode_index"}
-        if unknown:
-            raise ValueError(f"unknown reset option {sorted(unknown)[0]!r} (expected episode_index)")
-        out = self._games.reset(self._run_seed, int(options.get("episode_index", 0)))
+        out = self._games.reset(self._run_seed, episode_index(options) or 0)
         return self._obs(out), self._infos(out)
 
     def step(self, actions):

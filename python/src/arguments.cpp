@@ -6,20 +6,6 @@
 #include "python/src/bindings.hpp"
 
 namespace raygate::python {
-namespace {
-
-template <class F>
-auto as_value_error(F&& parse) {
-  try {
-    return parse();
-  } catch (const std::invalid_argument&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw std::invalid_argument(e.what());
-  }
-}
-
-}  // namespace
 
 Mode mode_of(const std::string& s) { return as_value_error([&] { return parse_mode(s); }); }
 Split split_of(const std::string& s) { return as_value_error([&] { return parse_split(s); }); }

@@ -1,6 +1,7 @@
 #pragma once
 // The parts of raygate._core, each bound in its own file, and the argument parsing they
 // share: every bad argument is a std::invalid_argument, so Python sees one-line ValueErrors.
+#include <stdexcept>
 #include <string>
 
 #include <pybind11/pybind11.h>
@@ -19,6 +20,19 @@ void bind_env(py::module_& m);      // env_binding.cpp
 void bind_vec_env(py::module_& m);  // vec_env_binding.cpp
 void bind_catalog(py::module_& m);  // catalog_binding.cpp
 void bind_checkpoint(py::module_& m);  // checkpoint_binding.cpp
+
+// Runs parse(); the project's runtime errors (a bad name, file or size) become
+// std::invalid_argument, so Python sees them as ValueError.
+template <class F>
+auto as_value_error(F&& parse) {
+  try {
+    return parse();
+  } catch (const std::invalid_argument&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    throw std::invalid_argument(e.what());
+  }
+}
 
 Mode mode_of(const std::string& s);
 Split split_of(const std::string& s);

@@ -1,10 +1,12 @@
 // The catalog and seed streams as Python sees them: what the spaces and seeding of
 // raygate.Env are built from.
+#include <stdexcept>
+
 #include <nlohmann/json.hpp>
+#include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
 #include "eval/accuracy.hpp"
-#include "generator/random.hpp"
 #include "python/src/bindings.hpp"
 #include "train/learned_policy.hpp"
 
@@ -29,9 +31,24 @@ void bind_catalog(py::module_& m) {
       py::arg("stream"), py::arg("run_seed"), py::arg("index"),
       "stream << 56 | run_seed << 24 | index, as the CLI derives its maps");
   m.def(
-      "action_coin", [](uint64_t seed, int step) { return step_coin(seed, step, train::kActionCoinSalt); },
-      py::arg("episode_seed"), py::arg("step"),
-      "The coin in [0, 1) `raygate eval --actions sample` draws the action of this state with");
+      "choose_actions",
+      [](py::array_t<float, py::array::c_style | py::array::forcecast> probabilities,
+         py::array_t<uint64_t, py::array::c_style | py::array::forcecast> episode_seeds,
+         py::array_t<int64_t, py::array::c_style | py::array::forcecast> steps, const std::string& actions) {
+        const train::ActionChoice choice = as_value_error([&] { return train::parse_action_choice(actions); });
+        if (probabilities.ndim() != 2 || episode_seeds.ndim() != 1 || steps.ndim() != 1 ||
+            episode_seeds.shape(0) != probabilities.shape(0) || steps.shape(0) != probabilities.shape(0))
+          throw std::invalid_argument("choose_actions needs probabilities [B, A] and B episode seeds and steps");
+        const py::ssize_t n = probabilities.shape(0);
+        const int classes = static_cast<int>(probabilities.shape(1));
+        py::array_t<int64_t> out(n);
+        for (py::ssize_t i = 0; i < n; ++i)
+          out.mutable_data()[i] = train::choose_action(probabilities.data() + i * classes, classes, choice,
+                                                       episode_seeds.data()[i], static_cast<int>(steps.data()[i]));
+        return out;
+      },
+      py::arg("probabilities"), py::arg("episode_seeds"), py::arg("steps"), py::arg("actions"),
+      "The actions `raygate eval --actions greedy|sample` takes from these probabilities in these states");
   m.def(
       "wilson_interval",
       [](uint64_t successes, uint64_t trials) {

@@ -13,24 +13,12 @@
 namespace raygate::python {
 namespace {
 
-// CheckpointError and the model's size checks as ValueError: the file or module is wrong.
-template <class F>
-auto checked(F&& f) {
-  try {
-    return f();
-  } catch (const std::invalid_argument&) {
-    throw;
-  } catch (const std::runtime_error& e) {
-    throw std::invalid_argument(e.what());
-  }
-}
-
 using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
 
 void write_checkpoint(const std::string& path, const std::string& kind, int height, int width,
                       const py::dict& sizes, const std::vector<std::pair<std::string, FloatArray>>& tensors,
                       int epoch, const std::string& train_config_json) {
-  checked([&] {
+  as_value_error([&] {
     train::ModelConfig m;
     m.kind = train::parse_model_kind(kind);
     m.height = height;
@@ -66,7 +54,7 @@ void write_checkpoint(const std::string& path, const std::string& kind, int heig
 
 void bind_checkpoint(py::module_& m) {
   m.def(
-      "check_checkpoint", [](const std::string& path) { checked([&] { return train::load_model(path) != nullptr; }); },
+      "check_checkpoint", [](const std::string& path) { as_value_error([&] { return train::load_model(path) != nullptr; }); },
       py::arg("path"), "Loads the checkpoint as the CLI does; ValueError naming the file when it cannot");
   m.def("write_checkpoint", &write_checkpoint, py::arg("path"), py::arg("kind"), py::arg("height"), py::arg("width"),
         py::arg("sizes"), py::arg("tensors"), py::arg("epoch"), py::arg("train_config_json"),

@@ -8,8 +8,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "eval/video.hpp"
 #include "generator/catalog.hpp"
-#include "generator/map_view.hpp"
 #include "python/src/arrays.hpp"
 #include "python/src/bindings.hpp"
 #include "python/src/game.hpp"
@@ -31,8 +31,7 @@ class SingleGame {
   py::tuple step(long long action) {
     const Action a = action_from_int(action);
     const float reward = game_.step(a);
-    const Outcome o = game_.state().outcome;
-    return py::make_tuple(frame(), reward, o == Outcome::Success || o == Outcome::WrongObject, o == Outcome::Timeout);
+    return py::make_tuple(frame(), reward, game_.terminated(), game_.truncated());
   }
 
   py::array_t<uint8_t> frame() const {
@@ -48,12 +47,11 @@ class SingleGame {
     const EnvConfig& c = world_->config;
     std::vector<uint8_t> rgb(world_->renderer.frame_bytes());
     game_.draw(rgb.data());
-    const cv::Mat map = draw_map(c, game_.episode(), game_.state().pose, &game_.trajectory(),
-                                 map_size > 0 ? map_size : std::max(256, 3 * c.height));
     const AgentState& s = game_.state();
     std::string caption = "\"" + instruction().text + "\"   step " + std::to_string(s.steps);
     if (s.done()) caption += std::string(": ") + to_string(s.outcome);
-    return rgb_array_of(with_caption(side_by_side(frame_to_bgr(rgb.data(), c.width, c.height), map), caption));
+    return rgb_array_of(eval::compose_state(c, game_.episode(), rgb.data(), game_.trajectory(), caption,
+                                            Catalog::standard(), map_size > 0 ? map_size : std::max(256, 3 * c.height)));
   }
 
   int oracle_action() const {

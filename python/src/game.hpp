@@ -39,6 +39,12 @@ class Game {
   // The current view, config.height x config.width x 3 RGB.
   void draw(uint8_t* rgb) const;
   Action oracle_action() const { return world_->oracle.action(episode_, state_); }
+  // Gymnasium's endings: terminated at an object (the target or a wrong one), truncated by
+  // the step limit.
+  bool terminated() const {
+    return state_.outcome == Outcome::Success || state_.outcome == Outcome::WrongObject;
+  }
+  bool truncated() const { return state_.outcome == Outcome::Timeout; }
 
   bool started() const { return started_; }
   const Episode& episode() const { return episode_; }

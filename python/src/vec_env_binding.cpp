@@ -98,9 +98,8 @@ class Games {
         } else {
           r[i] = g.step(static_cast<Action>(actions[i]));
         }
-        const Outcome o = g.state().outcome;
-        term[i] = o == Outcome::Success || o == Outcome::WrongObject;
-        trunc[i] = o == Outcome::Timeout;
+        term[i] = g.terminated();
+        trunc[i] = g.truncated();
         act[i] = g.state().done() ? -1 : static_cast<int64_t>(g.oracle_action());
         st[i] = g.state().steps;
         es[i] = g.episode().seed;
