@@ -7,6 +7,7 @@
 
 #include "app/command.hpp"
 #include "app/training_flags.hpp"
+#include "base/mpi_job.hpp"
 #include "train/checkpoint.hpp"
 #include "train/trainer.hpp"
 
@@ -34,7 +35,7 @@ void add_train(CLI::App& root) {
       add_training_flags(*cmd, "Total epochs, a resumed run counting those done (0 writes the freshly initialised checkpoint)");
   cmd->add_option("--seed", o.seed, "Seed for the initial weights, the validation split and the shuffles")
       ->capture_default_str();
-  cmd->add_option("--threads", o.threads, "Threads (0 = all cores); results are identical for a fixed count")
+  cmd->add_option("--threads", o.threads, "Threads (0 = all cores; under mpirun, each rank its share of its machine's); results are identical for a fixed count")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   auto* out = cmd->add_option("--out", o.out, "Checkpoint to write (after initialisation and every epoch)");
   cmd->add_option("--resume", o.resume,
@@ -72,6 +73,7 @@ void add_train(CLI::App& root) {
     o.progress = !f->quiet;
     o.prefetch = !f->no_prefetch;
     const train::TrainResult r = naming_flags([&] { return train::train(o); });
+    if (mpi::job().rank != 0) return;  // the ranks trained one network: rank 0 reports it
     if (f->json) {
       nlohmann::json epochs = nlohmann::json::array();
       auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };

@@ -41,6 +41,11 @@ const Job& job() {
     MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
     check(MPI_Comm_rank(MPI_COMM_WORLD, &r.rank), "MPI_Comm_rank");
     check(MPI_Comm_size(MPI_COMM_WORLD, &r.size), "MPI_Comm_size");
+    MPI_Comm node;
+    check(MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, r.rank, MPI_INFO_NULL, &node),
+          "MPI_Comm_split_type");
+    check(MPI_Comm_size(node, &r.local_size), "MPI_Comm_size");
+    MPI_Comm_free(&node);
     return r;
   }();
   return j;
@@ -64,6 +69,33 @@ void sum(std::vector<uint64_t>& values) {
                       MPI_COMM_WORLD),
         "MPI_Allreduce");
 }
+
+void sum(std::vector<double>& values) {
+  if (!job().parallel() || values.empty()) return;
+  check(MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, MPI_SUM,
+                      MPI_COMM_WORLD),
+        "MPI_Allreduce");
+}
+
+void sum(float* values, size_t count) {
+  if (!job().parallel()) return;
+  constexpr size_t kMaxCount = 1u << 30;  // MPI counts are int
+  for (size_t at = 0; at < count; at += kMaxCount)
+    check(MPI_Allreduce(MPI_IN_PLACE, values + at, static_cast<int>(std::min(kMaxCount, count - at)), MPI_FLOAT,
+                        MPI_SUM, MPI_COMM_WORLD),
+          "MPI_Allreduce");
+}
+
+uint64_t broadcast(uint64_t value) {
+  if (job().parallel()) check(MPI_Bcast(&value, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast");
+  return value;
+}
+
+void barrier() {
+  if (job().parallel()) check(MPI_Barrier(MPI_COMM_WORLD), "MPI_Barrier");
+}
+
+int cores_per_rank(int cores) { return std::max(1, cores / job().local_size); }
 
 Share share_of(uint64_t total, int rank, int size) {
   if (size < 1 || rank < 0 || rank >= size) throw std::invalid_argument("rank outside the job");

@@ -11,6 +11,7 @@ namespace raygate::mpi {
 struct Job {
   int rank = 0;
   int size = 1;
+  int local_size = 1;  // ranks on this machine (sharing its cores)
   bool parallel() const { return size > 1; }
 };
 
@@ -27,6 +28,18 @@ void finish();
 
 // Element-wise sums over the ranks, the result on every rank.
 void sum(std::vector<uint64_t>& values);
+void sum(std::vector<double>& values);
+void sum(float* values, size_t count);
+
+// Rank 0's value, on every rank.
+uint64_t broadcast(uint64_t value);
+
+// Returns once every rank has called it.
+void barrier();
+
+// The threads a rank takes for "all cores": its share of this machine's `cores`, so that
+// the ranks started on one machine do not oversubscribe it.
+int cores_per_rank(int cores);
 
 // The half-open share [first, first + count) of `total` items that `rank` of `size` takes:
 // contiguous, in rank order, sizes differing by at most one.

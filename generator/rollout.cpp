@@ -9,6 +9,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "base/mpi_job.hpp"
 #include "generator/renderer.hpp"
 
 namespace raygate {
@@ -118,7 +119,7 @@ void run_batch(const Run& run, size_t begin, size_t end, EpisodeTrace* traces, i
 
 int resolve_threads(int threads) {
   if (threads < 0) throw std::invalid_argument("threads must be >= 0 (0 = all cores), got " + std::to_string(threads));
-  return threads == 0 ? std::max(1, omp_get_max_threads()) : threads;
+  return threads == 0 ? mpi::cores_per_rank(omp_get_max_threads()) : threads;
 }
 
 std::vector<EpisodeResult> run_rollouts(const EnvConfig& config, size_t count, const EpisodeSource& source,

@@ -2,7 +2,7 @@
 # The suites that run whole generate/train/dagger/table jobs through the binary (and kill,
 # starve or race them) carry the label whole-run: the sanitizer pass leaves them out
 # (scripts/sanitize.sh), their code paths being covered there by the smaller suites.
-set(whole_run_suites dagger_test mpi_generate_test reliability_diskfull_test reliability_kill_test
+set(whole_run_suites dagger_test mpi_generate_test mpi_train_test reliability_diskfull_test reliability_kill_test
                      reliability_readers_test table_run_test)
 option(RAYGATE_WHOLE_RUN_TESTS "Build the whole-run suites (scripts/sanitize.sh leaves them out)" ON)
 find_package(GTest REQUIRED)
@@ -32,3 +32,11 @@ target_link_libraries(dataset_atomic_writer PRIVATE raygate_dataset GTest::gtest
 target_compile_definitions(dataset_atomic_test PRIVATE
                            RAYGATE_ATOMIC_WRITER="$<TARGET_FILE:dataset_atomic_writer>")
 add_dependencies(dataset_atomic_test dataset_atomic_writer)
+
+# The trainer with one rank's weights nudged, that mpi_train_test runs under mpirun.
+if(RAYGATE_WHOLE_RUN_TESTS)
+  add_executable(mpi_train_driver mpi_train_driver.cpp)
+  target_link_libraries(mpi_train_driver PRIVATE raygate_train raygate_base)
+  target_compile_definitions(mpi_train_test PRIVATE RAYGATE_TRAIN_DRIVER="$<TARGET_FILE:mpi_train_driver>")
+  add_dependencies(mpi_train_test mpi_train_driver)
+endif()

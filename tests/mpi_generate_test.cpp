@@ -8,43 +8,19 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <map>
 #include <sstream>
 #include <string>
-#include <sys/wait.h>
 #include <thread>
 
 #include "dataset/shard.hpp"
+#include "tests/mpi_job_run.hpp"
 #include "tests/scratch_test.hpp"
 
 namespace raygate {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct Finished {
-  int exit_code = -1;
-  std::string err;
-};
-
-// Runs a shell command, stderr kept; a hang fails at the timeout instead of stalling CTest.
-Finished run(const std::string& command, const std::string& err_file, int timeout_s = 120) {
-  const std::string line = "timeout -s KILL " + std::to_string(timeout_s) + " " + command + " > /dev/null 2> " +
-                           err_file;
-  const int status = std::system(line.c_str());
-  std::ifstream in(err_file);
-  std::stringstream s;
-  s << in.rdbuf();
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, s.str()};
-}
-
-// Open MPI refuses root without these; --oversubscribe lets 3 ranks share 2 cores.
-std::string mpirun(int ranks) {
-  return "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 "
-         "mpirun -np " + std::to_string(ranks) + " ";
-}
 
 std::string generate(const std::string& out, int episodes = 7, const std::string& size = "--width 64 --height 36") {
   return std::string(RAYGATE_BINARY) + " generate --mode medium --episodes " + std::to_string(episodes) +
@@ -110,38 +86,23 @@ TEST_F(MpiGenerate, AKilledRankStopsTheJobAndARerunFinishesIt) {
   ASSERT_EQ(one.exit_code, 0) << one.err;
   const std::string out = path("killed");
   const std::string command = mpirun(2) + generate(out, 2000, full);
-  const std::string pid_file = path("mpirun.pid");
-  // mpirun in the background; its ranks are its children.
-  ASSERT_EQ(std::system(("(" + command + " > /dev/null 2> " + path("killed.err") + " & echo $! > " + pid_file +
-                         "; wait) &").c_str()),
-            0);
+  // mpirun in the background; the second rank to start is killed while it records.
+  const int mpirun_pid = start_in_background(command, path("killed.err"));
+  ASSERT_GT(mpirun_pid, 0);
   const auto started = std::chrono::steady_clock::now();
   while ((!fs::exists(out) || dataset::list_temporaries(out).empty()) &&
          std::chrono::steady_clock::now() - started < std::chrono::seconds(60))
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_FALSE(dataset::list_temporaries(out).empty()) << "no rank started a shard within 60 s";
-  std::ifstream pid_in(pid_file);
-  int mpirun_pid = 0;
-  pid_in >> mpirun_pid;
-  ASSERT_GT(mpirun_pid, 0);
-  // The second rank to start, killed while it records.
-  int rank_pid = 0;
-  if (FILE* p = ::popen(("pgrep -n -P " + std::to_string(mpirun_pid) + " raygate").c_str(), "r")) {
-    if (std::fscanf(p, "%d", &rank_pid) != 1) rank_pid = 0;
-    ::pclose(p);
-  }
+  const int rank_pid = newest_rank(mpirun_pid, "raygate");
   ASSERT_GT(rank_pid, 0) << "no rank of mpirun " << mpirun_pid << " found";
-  const auto killed_at = std::chrono::steady_clock::now();
   ASSERT_EQ(::kill(rank_pid, SIGKILL), 0);
   // The job ends within seconds (mpirun kills the other rank), never hangs.
-  while (::kill(mpirun_pid, 0) == 0 && std::chrono::steady_clock::now() - killed_at < std::chrono::seconds(30))
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  EXPECT_NE(::kill(mpirun_pid, 0), 0) << "mpirun still running 30 s after a rank was killed";
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed_at).count();
+  const double seconds = seconds_until_gone(mpirun_pid, 30);
+  ASSERT_GE(seconds, 0) << "mpirun still running 30 s after a rank was killed";
   EXPECT_LT(seconds, 10) << "the job took " << seconds << " s to stop";
   // mpirun names the rank and the cause in its report.
-  std::ifstream err_in(path("killed.err"));
-  const std::string err((std::istreambuf_iterator<char>(err_in)), std::istreambuf_iterator<char>());
+  const std::string err = read_text(path("killed.err"));
   EXPECT_NE(err.find("exited on signal 9"), std::string::npos) << err;
   // No shard that looks complete but is not; the rerun keeps what was written and ends with
   // a one-process run's episodes.

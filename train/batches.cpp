@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "base/mpi_job.hpp"
 #include "generator/catalog.hpp"
 #include "generator/random.hpp"
 #include "train/model_state.hpp"
@@ -169,9 +170,13 @@ BatchStream::BatchStream(const TrainingData& data, BatchPlan plan)
       extra_(plan.extra),
       extra_choice_(std::move(plan.extra_choice)),
       batch_size_(plan.batch_size),
+      part_(plan.part),
+      parts_(plan.parts),
       layout_(plan.layout),
       prefetch_(plan.prefetch) {
   if (batch_size_ <= 0) throw std::invalid_argument("batch size must be positive");
+  if (parts_ < 1 || part_ < 0 || part_ >= parts_)
+    throw std::invalid_argument("batch part " + std::to_string(part_) + " of " + std::to_string(parts_));
   if (!mirrored_.empty() && mirrored_.size() != states_.size())
     throw std::invalid_argument("mirror flags: " + std::to_string(mirrored_.size()) + " for " +
                                 std::to_string(states_.size()) + " states");
@@ -200,8 +205,13 @@ BatchStream::~BatchStream() {
 size_t BatchStream::num_batches() const { return (states_.size() + batch_size_ - 1) / batch_size_; }
 
 void BatchStream::fill(size_t batch_index, Batch& b) const {
-  const size_t begin = batch_index * batch_size_;
-  const size_t end = std::min(states_.size(), begin + batch_size_);
+  const size_t whole_begin = batch_index * batch_size_;
+  const size_t whole_end = std::min(states_.size(), whole_begin + batch_size_);
+  b.whole_frames = static_cast<int>(whole_end - whole_begin);
+  b.whole_size = b.whole_frames;
+  for (size_t at = whole_begin * extra_; at < whole_end * extra_; ++at) b.whole_size += extra_choice_[at] != kNoChoice;
+  const mpi::Share piece = mpi::share_of(whole_end - whole_begin, part_, parts_);
+  const size_t begin = whole_begin + piece.first, end = begin + piece.count;
   const int h = data_.height(), w = data_.width();
   const size_t frame_bytes = static_cast<size_t>(h) * w * 3;
   b.frames = static_cast<int>(end - begin);

@@ -81,6 +81,9 @@ inline int mirror_label(int action) { return action == 0 ? 1 : action == 1 ? 0 :
 struct Batch {
   int size = 0;                            // samples
   int frames = 0;                          // frames in `images` (= size unless frames are shared)
+  // The whole batch's samples and frames, over every part (BatchPlan::parts; = size and
+  // frames with one part): a part's gradient is weighted by size / whole_size.
+  int whole_size = 0, whole_frames = 0;
   int height = 0, width = 0;
   FrameLayout layout = FrameLayout::hwc;
   std::vector<float> images;               // pixels / 255: [frames, H, W, 3] (hwc) or [frames, 3, H, W] (chw)
@@ -116,6 +119,9 @@ struct BatchPlan {
   // many samples.
   int extra = 0;
   std::vector<uint32_t> extra_choice;
+  // Data-parallel training: each batch of batch_size frames is cut into `parts` contiguous
+  // pieces (mpi::share_of; a piece may be empty) and this stream reads piece `part` only.
+  int part = 0, parts = 1;
 };
 
 // Reads `states` in the given order as batches of `batch_size` (the last may be smaller),
@@ -147,6 +153,7 @@ class BatchStream {
   int extra_;                              // more choices per frame (0: one sample per frame)
   std::vector<uint32_t> extra_choice_;     // [states * extra_]
   int batch_size_;
+  int part_, parts_;
   FrameLayout layout_;
   size_t next_index_ = 0;  // next batch handed out
   // Prefetch, one batch ahead: the worker fills its own batch, then swaps it with slot_ once

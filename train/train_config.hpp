@@ -57,7 +57,7 @@ struct TrainConfig {
     visit(Setting{"loss", "cross-entropy (on the logits) | huber (the paper's: softmax against the one-hot action, delta 1)"},
           &TrainConfig::loss);
     visit(Setting{"lr", "RMSProp learning rate", 0, 1e6, true}, &TrainConfig::lr);
-    visit(Setting{"batch", "Minibatch size in states (larger than the data: all of it)", 1, 1 << 20}, &TrainConfig::batch);
+    visit(Setting{"batch", "Minibatch size in states (larger than the data: all of it); under mpirun the whole batch, split over the ranks", 1, 1 << 20}, &TrainConfig::batch);
     visit(Setting{"epochs", "Epochs (train: in total, a resumed run counting those done; dagger: per round)", 0, 100000},
           &TrainConfig::epochs);
     visit(Setting{"alpha", "RMSProp smoothing constant", 0, 1, false, true}, &TrainConfig::alpha);

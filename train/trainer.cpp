@@ -11,9 +11,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "base/mpi_job.hpp"
 #include "generator/random.hpp"
 #include "train/batches.hpp"
 #include "train/checkpoint.hpp"
+#include "train/data_parallel.hpp"
 #include "train/model_state.hpp"
 #include "train/nn/gemm.hpp"
 #include "train/nn/threads.hpp"
@@ -100,14 +102,17 @@ struct Validation {
   double loss = kNaN, accuracy = kNaN;
 };
 
+// Each rank validates its piece of every batch; the sums are the whole job's.
 Validation validate_model(Model& model, const TrainingData& data, const std::vector<StateRef>& states, int batch,
-                          LossKind loss_kind, bool prefetch) {
+                          LossKind loss_kind, bool prefetch, DataParallel& parallel) {
   Validation v;
   if (states.empty()) return v;
   BatchPlan plan;
   plan.states = states;
   plan.batch_size = batch;
   plan.prefetch = prefetch;
+  plan.part = mpi::job().rank;
+  plan.parts = mpi::job().size;
   BatchStream stream(data, std::move(plan));
   Batch b;
   std::vector<float> scratch;
@@ -115,6 +120,7 @@ Validation validate_model(Model& model, const TrainingData& data, const std::vec
   size_t correct = 0;
   const int classes = model.config().actions;
   while (stream.next(b)) {
+    if (b.size == 0) continue;
     model.forward(b.images.data(), b.tokens, b.layout);
     scratch.resize(static_cast<size_t>(b.size) * classes);
     const double l = loss_kind == LossKind::huber
@@ -129,8 +135,10 @@ Validation validate_model(Model& model, const TrainingData& data, const std::vec
       correct += best == b.labels[i];
     }
   }
-  v.loss = loss_sum / static_cast<double>(states.size());
-  v.accuracy = static_cast<double>(correct) / static_cast<double>(states.size());
+  std::vector<double> sums{loss_sum, static_cast<double>(correct)};
+  parallel.sum(sums);
+  v.loss = sums[0] / static_cast<double>(states.size());
+  v.accuracy = sums[1] / static_cast<double>(states.size());
   return v;
 }
 
@@ -322,7 +330,8 @@ int restore(const TrainOptions& options, const TrainingData& data, Model& model,
 // Step 3: one epoch over the training states, in its seeded order; returns the mean loss and
 // the states seen.
 std::pair<double, size_t> train_epoch(const TrainOptions& options, const Prepared& p, int epoch, int batch,
-                                      Model& model, RMSProp<float>& optimiser, Progress& progress) {
+                                      Model& model, RMSProp<float>& optimiser, DataParallel& parallel,
+                                      Progress& progress) {
   const TrainConfig& c = options.config;
   const size_t states = p.split.train.size();
   const auto t0 = Clock::now();
@@ -330,6 +339,8 @@ std::pair<double, size_t> train_epoch(const TrainOptions& options, const Prepare
   plan.states = shuffled(p.split.train, options.seed, epoch);
   plan.batch_size = batch;
   plan.prefetch = options.prefetch;
+  plan.part = mpi::job().rank;
+  plan.parts = mpi::job().size;
   if (c.mirror) plan.mirrored = mirror_plan(states, options.seed, epoch);
   if (p.relabels) {
     plan.relabels = p.relabels.get();
@@ -345,9 +356,18 @@ std::pair<double, size_t> train_epoch(const TrainOptions& options, const Prepare
   Batch b;
   for (size_t i = 0; stream.next(b); ++i) {
     model.zero_grad();
-    model.forward(b.images.data(), b.tokens, b.layout, b.frame_of);
-    const double loss = model.backward(b.labels.data(), c.loss);
+    double loss = 0;  // this rank's piece's mean (a piece may be empty)
+    if (b.size > 0) {
+      model.forward(b.images.data(), b.tokens, b.layout, b.frame_of);
+      loss = model.backward(b.labels.data(), c.loss);
+    }
     if (options.on_batch) options.on_batch(epoch + 1, i, loss, model);
+    if (parallel.active()) {  // the whole batch's gradient and loss, on every rank
+      parallel.sum_gradients(b.size, b.whole_size);
+      std::vector<double> sums{loss * b.size};
+      parallel.sum(sums);
+      loss = sums[0] / b.whole_size;
+    }
     if (!std::isfinite(loss)) {
       throw TrainingDiverged("loss is " + std::string(std::isnan(loss) ? "NaN" : "infinite") + " at epoch " +
                              std::to_string(epoch + 1) + ", batch " + std::to_string(i + 1) +
@@ -355,8 +375,8 @@ std::pair<double, size_t> train_epoch(const TrainOptions& options, const Prepare
                              " keeps the checkpoint of epoch " + std::to_string(epoch));
     }
     optimiser.step();
-    loss_sum += loss * b.frames;  // progress and rates count states (frames)
-    samples += b.frames;
+    loss_sum += loss * b.whole_frames;  // progress and rates count states (frames)
+    samples += b.whole_frames;
     const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
     const double rate = samples / std::max(elapsed, 1e-9);
     const double remaining =
@@ -379,7 +399,10 @@ std::string epoch_line(const EpochReport& r, int epochs, bool validated) {
     std::snprintf(line, sizeof line, "epoch %d/%d  train loss %.5f  val loss %.5f  val accuracy %.4f  %.1f samples/s  %s",
                   r.epoch, epochs, r.train_loss, r.val_loss, r.val_accuracy, r.samples_per_second,
                   duration_text(r.seconds).c_str());
-  return line;
+  if (!mpi::job().parallel()) return line;
+  char share[64];
+  std::snprintf(share, sizeof share, "  (allreduce %.1f%%)", 100 * r.allreduce_seconds / std::max(r.seconds, 1e-9));
+  return line + std::string(share);
 }
 
 }  // namespace
@@ -389,7 +412,8 @@ TrainResult train(const TrainOptions& options) {
   const TrainConfig& c = options.config;
   const int threads = nn::threads_for(options.threads);
   nn::set_threads(threads);
-  Progress progress(options.progress);
+  const mpi::Job& job = mpi::job();
+  Progress progress(options.progress && job.rank == 0);
   TrainResult result;
   const std::unique_ptr<Prepared> prepared = prepare_data(options, threads, progress, result);
   const TrainingData& data = prepared->data;
@@ -401,11 +425,16 @@ TrainResult train(const TrainOptions& options) {
   mc.width = data.width();
   mc.vocabulary = static_cast<int>(model_vocabulary().size());
   Model model(mc, init_seed(options.seed));
+  DataParallel parallel(model);
+  // Every rank must train the same run on the same data (a folder that is not shared
+  // could hold other shards on another machine).
+  parallel.require_same_options(options.to_json() + data_signature(data).dump());
   RMSProp<float> optimiser(model.parameters(), rmsprop_options(c));
   const int start_epoch = restore(options, data, model, optimiser, result);
   optimiser.set_lr(c.lr);  // a warm start's checkpoint may have run at another rate
 
   auto save = [&](int epochs_done) {
+    if (job.rank != 0) return;  // the ranks' weights are the same (checked after every epoch)
     Checkpoint ckpt = make_checkpoint(model, &optimiser);
     ckpt.epoch = epochs_done;
     ckpt.train_config_json = options.to_json();
@@ -415,6 +444,7 @@ TrainResult train(const TrainOptions& options) {
                                     {"epochs_done", epochs_done},
                                     {"shuffle", "Fisher-Yates, seeded by (seed, epoch)"},
                                     {"threads", threads},
+                                    {"ranks", job.size},
                                     {"gemm", nn::gemm_backend_name(nn::gemm_backend())},
                                     {"optimizer_steps", optimiser.steps()},
                                     {"train_states", split.train.size()},
@@ -429,7 +459,8 @@ TrainResult train(const TrainOptions& options) {
                 " states (" + std::to_string(result.train_episodes) + " episodes), validating on " +
                 std::to_string(split.validation.size()) + " (" + std::to_string(result.validation_episodes) +
                 " episodes); " + std::to_string(data.shards().size()) + " shards, " + std::to_string(data.height()) +
-                "x" + std::to_string(data.width()) + ", " + std::to_string(threads) + " threads");
+                "x" + std::to_string(data.width()) + ", " + std::to_string(threads) + " threads" +
+                (job.parallel() ? " on each of " + std::to_string(job.size) + " ranks" : ""));
   // The freshly initialised (or warm-started, or resumed) weights, so that --out always holds
   // the last good checkpoint.
   if (options.resume.empty() || options.out != options.resume) save(start_epoch);
@@ -439,18 +470,23 @@ TrainResult train(const TrainOptions& options) {
     const auto t0 = Clock::now();
     EpochReport report;
     report.epoch = epoch + 1;
-    const auto [loss, samples] = train_epoch(options, *prepared, epoch, batch, model, optimiser, progress);
+    const double allreduce_before = parallel.seconds();
+    const auto [loss, samples] = train_epoch(options, *prepared, epoch, batch, model, optimiser, parallel, progress);
     report.train_loss = loss;
     report.samples_per_second = samples / std::max(std::chrono::duration<double>(Clock::now() - t0).count(), 1e-9);
-    const Validation v = validate_model(model, data, split.validation, batch, c.loss, options.prefetch);
+    const Validation v = validate_model(model, data, split.validation, batch, c.loss, options.prefetch, parallel);
+    parallel.require_same_weights(optimiser, epoch + 1);
     report.val_loss = v.loss;
     report.val_accuracy = v.accuracy;
     report.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    report.allreduce_seconds = parallel.seconds() - allreduce_before;
     result.epochs.push_back(report);
     save(epoch + 1);
     progress.line(epoch_line(report, c.epochs, !split.validation.empty()));
   }
   result.epochs_done = std::max(start_epoch, c.epochs);
+  result.ranks = job.size;
+  mpi::barrier();  // rank 0's last checkpoint is in place before any rank goes on
   return result;
 }
 

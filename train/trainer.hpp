@@ -48,6 +48,7 @@ struct EpochReport {
   double val_accuracy = 0;      // share of validation states whose argmax is the oracle's action
   double seconds = 0;
   double samples_per_second = 0;  // training states (frames) per second: forward + backward + step
+  double allreduce_seconds = 0;   // under MPI: summing the ranks' gradients and counters
 };
 
 struct TrainResult {
@@ -56,6 +57,7 @@ struct TrainResult {
   size_t train_episodes = 0, validation_episodes = 0;
   size_t repeats_dropped = 0;  // with drop_repeats: states left out of both sides
   int epochs_done = 0;
+  int ranks = 1;           // MPI ranks that trained it (data-parallel)
   std::string checkpoint;  // options.out
 };
 

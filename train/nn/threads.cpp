@@ -8,6 +8,8 @@
 #include <Eigen/Core>
 #include <omp.h>
 
+#include "base/mpi_job.hpp"
+
 namespace raygate::train::nn {
 
 void set_threads(int threads) {
@@ -21,7 +23,7 @@ void set_threads(int threads) {
 int threads() { return omp_get_max_threads(); }
 
 int threads_for(int requested) {
-  return requested > 0 ? requested : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return requested > 0 ? requested : mpi::cores_per_rank(static_cast<int>(std::thread::hardware_concurrency()));
 }
 
 }  // namespace raygate::train::nn
