@@ -8,6 +8,7 @@
 #include "app/command.hpp"
 #include "app/env_flags.hpp"
 #include "app/training_flags.hpp"
+#include "base/mpi_job.hpp"
 #include "eval/checkpoint_accuracy.hpp"
 #include "train/dagger.hpp"
 
@@ -83,6 +84,7 @@ void add_dagger(CLI::App& root) {
         return eval::evaluate_checkpoint(checkpoint, e).to_json();
       };
     const train::DaggerResult r = naming_flags([&] { return train::run_dagger(o, evaluate); });
+    if (mpi::job().rank != 0) return;  // rank 0 evaluated and recorded the rounds
     if (f->json) {
       nlohmann::json rounds = nlohmann::json::array();
       for (const auto& rec : r.rounds) rounds.push_back(train::to_json(rec));

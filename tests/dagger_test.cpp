@@ -116,8 +116,9 @@ TEST_F(DaggerTest, DaggerRoundsRecordBetaAndWhoActed) {
     EXPECT_EQ(evaluated[i].first, path("run/round-" + std::to_string(round) + ".h5"));
     EXPECT_TRUE(fs::exists(rec.checkpoint));
     // The shard: in RUN_DIR/data, every episode with the round and beta, train maps of this round's seed.
-    EXPECT_EQ(fs::path(rec.shard).parent_path(), fs::path(path("run/data")));
-    dataset::ShardReader shard(rec.shard);
+    ASSERT_EQ(rec.shards.size(), 1u);
+    EXPECT_EQ(fs::path(rec.shards[0]).parent_path(), fs::path(path("run/data")));
+    dataset::ShardReader shard(rec.shards[0]);
     ASSERT_EQ(shard.episodes().size(), 12u);
     for (size_t e = 0; e < shard.episodes().size(); ++e) {
       const auto& ep = shard.episodes()[e];
@@ -194,7 +195,8 @@ TEST_F(DaggerTest, BcRoundsAreAllOracle) {
     EXPECT_EQ(rec.learner_steps, 0u);
     EXPECT_GT(rec.oracle_steps, 0u);
     EXPECT_TRUE(rec.eval.is_null());
-    dataset::ShardReader shard(rec.shard);
+    ASSERT_EQ(rec.shards.size(), 1u);
+    dataset::ShardReader shard(rec.shards[0]);
     for (const auto& ep : shard.episodes()) {
       EXPECT_EQ(ep.round, rec.round);
       EXPECT_EQ(ep.beta, 1.0f);

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "base/atomic_file.hpp"
+#include "base/mpi_job.hpp"
 #include "dataset/shard.hpp"
 #include "generator/recorder.hpp"
 #include "generator/seeds.hpp"
@@ -87,7 +88,8 @@ std::string copy_bc_first_round(const DaggerOptions& o, const std::string& shard
   const json rounds = state.value("rounds", json::array());
   const fs::path bc_shard = from / "data" / fs::path(shard).filename();
   const fs::path bc_checkpoint = round_checkpoint(from.string(), 1);
-  if (rounds.empty() || fs::path(round_from_json(rounds[0]).shard).filename() != bc_shard.filename() ||
+  const std::vector<std::string> bc_shards = rounds.empty() ? std::vector<std::string>() : round_from_json(rounds[0]).shards;
+  if (bc_shards.size() != 1 || fs::path(bc_shards.front()).filename() != bc_shard.filename() ||
       !fs::exists(bc_shard) || !fs::exists(bc_checkpoint))
     return "it has not finished round 1";
   // Training is bitwise reproducible per thread count and GEMM kernel only (checkpoints from
@@ -164,11 +166,15 @@ json migrate_options_record(const json& recorded) {
 }
 
 json to_json(const RoundRecord& r) {
-  return {{"round", r.round}, {"beta", r.beta}, {"run_seed", r.run_seed}, {"shard", r.shard},
-          {"checkpoint", r.checkpoint}, {"episodes", r.episodes}, {"states", r.states},
+  json j = {{"round", r.round}, {"beta", r.beta}, {"run_seed", r.run_seed}};
+  // One shard keeps the record of a one-process run as it always was.
+  if (r.shards.size() == 1) j["shard"] = r.shards.front();
+  else j["shards"] = r.shards;
+  j.update(json{{"checkpoint", r.checkpoint}, {"episodes", r.episodes}, {"states", r.states},
           {"oracle_steps", r.oracle_steps}, {"learner_steps", r.learner_steps}, {"successes", r.successes},
           {"train_loss", r.train_loss}, {"val_accuracy", r.val_accuracy},
-          {"samples_per_second", r.samples_per_second}, {"eval", r.eval}, {"seconds", r.seconds}};
+          {"samples_per_second", r.samples_per_second}, {"eval", r.eval}, {"seconds", r.seconds}});
+  return j;
 }
 
 RoundRecord round_from_json(const json& j) {
@@ -176,7 +182,8 @@ RoundRecord round_from_json(const json& j) {
   r.round = j.at("round").get<int>();
   r.beta = j.at("beta").get<double>();
   r.run_seed = j.at("run_seed").get<uint64_t>();
-  r.shard = j.at("shard").get<std::string>();
+  r.shards = j.contains("shards") ? j.at("shards").get<std::vector<std::string>>()
+                                  : std::vector<std::string>{j.at("shard").get<std::string>()};
   r.checkpoint = j.at("checkpoint").get<std::string>();
   r.episodes = j.at("episodes").get<uint64_t>();
   r.states = j.at("states").get<uint64_t>();
@@ -214,8 +221,12 @@ DaggerResult read_dagger_state(const std::string& run_dir) {
   return result;
 }
 
-DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) {
-  o.validate();
+DaggerResult run_dagger(const DaggerOptions& options, const RoundEvaluator& evaluate) {
+  options.validate();
+  const mpi::Job& job = mpi::job();
+  DaggerOptions o = options;
+  o.progress = o.progress && job.rank == 0;
+  if (job.parallel()) o.first_round_from.clear();  // the table's shortcut; the table runs as one process
   const fs::path run_dir(o.out_dir);
   const fs::path data_dir = run_dir / "data";
   fs::create_directories(data_dir);
@@ -245,6 +256,7 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
 
   Oracle oracle(o.env, parse_oracle_variant(o.oracle));
   for (int r = result.resumed_from + 1; r <= o.rounds; ++r) {
+    mpi::barrier();  // rank 0 has evaluated and recorded the previous round
     const auto start = Clock::now();
     RoundRecord rec;
     rec.round = r;
@@ -269,27 +281,42 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
     g.progress = o.progress;
     std::unique_ptr<LearnedPolicy> learner;
     if (rec.beta < 1) learner = load_learned_policy(previous, o.threads, ActionChoice::greedy);
-    const std::string config_json = generation_config_json(g, oracle, learner.get(), rec.beta, r);
-    rec.shard = (data_dir / shard_file_name(g, config_json, r)).string();
+    // Each rank's contiguous share of the episodes (episode i keeps its seed), as generate.
+    GenerateOptions mine = g;
+    for (int k = 0; k < job.size; ++k) {
+      GenerateOptions share = g;
+      const mpi::Share part = mpi::share_of(g.episodes, k, job.size);
+      share.first_episode = part.first;
+      share.episodes = part.count;
+      if (k == job.rank) mine = share;
+      if (part.count > 0)
+        rec.shards.push_back(
+            (data_dir / shard_file_name(share, generation_config_json(share, oracle, learner.get(), rec.beta, r), r))
+                .string());
+    }
+    const std::string my_shard = mine.episodes > 0 ? rec.shards.at(static_cast<size_t>(job.rank)) : std::string();
     if (r == 1 && rec.beta == 1 && o.algo == ImitationAlgo::dagger && !o.first_round_from.empty() &&
-        !fs::exists(rec.shard) && !fs::exists(rec.checkpoint)) {
-      const std::string why_not = copy_bc_first_round(o, rec.shard, rec.checkpoint);
+        !fs::exists(my_shard) && !fs::exists(rec.checkpoint)) {
+      const std::string why_not = copy_bc_first_round(o, my_shard, rec.checkpoint);
       say(o.progress, head + (why_not.empty() ? ": the same as BC's round 1, copied from " + o.first_round_from
                                               : ": not copying round 1 from " + o.first_round_from + ": " + why_not));
     }
-    if (fs::exists(rec.shard)) {
-      say(o.progress, head + ": reusing " + rec.shard);
+    if (my_shard.empty()) {
+      // More ranks than episodes: this rank records nothing.
+    } else if (fs::exists(my_shard)) {
+      say(o.progress, head + ": reusing " + my_shard);
     } else {
-      say(o.progress, head + ": generating " + std::to_string(o.episodes_per_round) + " episodes");
-      const GenerateSummary s = record_shard(g, oracle, learner.get(), rec.beta, r);
-      if (s.shard != rec.shard)
-        throw std::logic_error("recorder wrote " + s.shard + ", expected " + rec.shard);
+      say(o.progress, head + ": generating " + std::to_string(o.episodes_per_round) + " episodes" +
+                          (job.parallel() ? " on " + std::to_string(job.size) + " ranks" : ""));
+      const GenerateSummary s = record_shard(mine, oracle, learner.get(), rec.beta, r);
+      if (s.shard != my_shard) throw std::logic_error("recorder wrote " + s.shard + ", expected " + my_shard);
     }
     learner.reset();
-    {
-      dataset::ShardReader shard(rec.shard);
-      rec.episodes = shard.episodes().size();
-      rec.states = shard.num_steps();
+    mpi::barrier();  // every rank's shard is in place before any rank reads them
+    for (const std::string& path : rec.shards) {
+      dataset::ShardReader shard(path);
+      rec.episodes += shard.episodes().size();
+      rec.states += shard.num_steps();
       for (const dataset::StepRecord& s : shard.steps())
         (s.actor == static_cast<uint8_t>(dataset::Actor::Oracle) ? rec.oracle_steps : rec.learner_steps) += 1;
       for (const dataset::EpisodeRecord& e : shard.episodes()) rec.successes += e.outcome == "success";
@@ -302,8 +329,8 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
     // 3. Training over every shard so far.
     if (!fs::exists(rec.checkpoint)) {
       TrainOptions t;
-      for (const RoundRecord& done : result.rounds) t.data.push_back(done.shard);
-      t.data.push_back(rec.shard);
+      for (const RoundRecord& done : result.rounds) t.data.insert(t.data.end(), done.shards.begin(), done.shards.end());
+      t.data.insert(t.data.end(), rec.shards.begin(), rec.shards.end());
       t.model = o.model;
       t.config = o.train;
       t.seed = o.seed;
@@ -326,7 +353,8 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
         say(o.progress, head + ": cannot resume the round's training (" + e.what() + "); starting it again");
         t.resume.clear();
         t.warm_start = previous;
-        fs::remove(partial);
+        mpi::barrier();  // every rank has read the partial checkpoint before rank 0 removes it
+        if (job.rank == 0) fs::remove(partial);
         tr = train(t);
       }
       if (!tr.epochs.empty()) {
@@ -334,7 +362,8 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
         rec.val_accuracy = tr.epochs.back().val_accuracy;
         rec.samples_per_second = tr.epochs.back().samples_per_second;
       }
-      move_into_place(partial, rec.checkpoint);  // the trainer fsynced it
+      if (job.rank == 0) move_into_place(partial, rec.checkpoint);  // the trainer fsynced it
+      mpi::barrier();
     } else {
       const Checkpoint header = load_checkpoint_header(rec.checkpoint);
       const json state = json::parse(header.trainer_state_json, nullptr, false);
@@ -347,7 +376,11 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
       }
     }
 
-    // 4. Evaluation.
+    // 4. Evaluation (by rank 0; the others go on to the next round's barrier).
+    if (job.rank != 0) {
+      result.rounds.push_back(rec);
+      continue;
+    }
     if (evaluate) {
       rec.eval = evaluate(rec.checkpoint, r);
       if (rec.eval.is_object() && rec.eval.contains("accuracy"))
@@ -364,7 +397,8 @@ DaggerResult run_dagger(const DaggerOptions& o, const RoundEvaluator& evaluate) 
     write_state(o, result.rounds, r == o.rounds);
     say(o.progress, head + ": done in " + fixed(rec.seconds, 1) + " s");
   }
-  if (o.rounds == result.resumed_from && !fs::exists(final_path)) {  // killed between state and copy
+  mpi::barrier();  // rank 0 has written the last round's state
+  if (job.rank == 0 && o.rounds == result.resumed_from && !fs::exists(final_path)) {  // killed between state and copy
     copy_file_atomically(result.rounds.back().checkpoint, final_path);
     write_state(o, result.rounds, true);
   }

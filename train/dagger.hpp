@@ -15,6 +15,9 @@
 // finished round (a round's committed shard is reused; its training resumes from the last
 // epoch's checkpoint), and ends with the same weights as an uninterrupted run at the same
 // thread count.
+// Under mpirun the ranks split each round's episodes (each writes its share into a shard of
+// its own, running the learner on its own episodes) and train data-parallel; rank 0 writes
+// the checkpoints and evaluates, and the other ranks wait for it at the next round.
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -74,7 +77,9 @@ struct RoundRecord {
   int round = 0;
   double beta = 1;
   uint64_t run_seed = 0;
-  std::string shard, checkpoint;   // paths
+  // The round's shard, or under mpirun the ranks' shards (one each, rank order); paths.
+  std::vector<std::string> shards;
+  std::string checkpoint;
   uint64_t episodes = 0, states = 0;
   uint64_t oracle_steps = 0, learner_steps = 0;  // who acted, counted from the shard
   uint64_t successes = 0;          // episodes of the acting (mixture) policy that succeeded
