@@ -28,7 +28,8 @@ void add_table(CLI::App& root) {
       "run), evaluate each final network on MT (train instructions, MT-eval maps) and ZSL (test instructions, "
       "ZSL-eval maps), add the oracle's accuracy as an upper bound, and write OUT/accuracy.md (the paper's layout, "
       "95% Wilson intervals, the paper's numbers beside), accuracy.csv, accuracy.json and learning_curve.png. "
-      "Rerunning skips finished cells and resumes a killed one");
+      "A preset with \"seeds\" runs every cell once per seed; accuracy.md then gives each cell's mean over seeds "
+      "with their spread. Rerunning skips finished cells and resumes a killed one");
   cmd->add_option("--config", f->config, "Experiment preset JSON (data/experiments/small.json, full.json)")
       ->required();
   cmd->add_option("--out", f->out, "Results folder")->required();
@@ -43,8 +44,10 @@ void add_table(CLI::App& root) {
                    ->capture_default_str()
                    ->check(CLI::PositiveNumber);
   auto* cell = cmd->add_option("--cell", f->cells,
-                               "Train only this cell (repeatable), named as its folder in OUT/cells: ALGO-MODEL-MODE, "
-                               "e.g. dagger-ga-hard; the others are left out unless finished earlier");
+                               "Train only this cell (repeatable), named as its folder in OUT/cells: ALGO-MODEL-MODE "
+                               "at the preset's \"seed\" (e.g. dagger-ga-hard), ALGO-MODEL-MODE-sSEED at another of "
+                               "its \"seeds\" (e.g. dagger-ga-hard-s2); the others are left out unless finished "
+                               "earlier");
   cmd->add_flag("--finished-only", f->finished_only,
                 "Train nothing: write the table of the cells finished earlier in OUT; the others are left out "
                 "('-' in a row that has other cells)")

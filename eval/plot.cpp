@@ -75,6 +75,11 @@ cv::Mat plot_lines(const std::vector<Series>& series, const PlotOptions& o) {
     if (s.x.size() != s.y.size())
       throw std::invalid_argument("plot series '" + s.label + "' has " + std::to_string(s.x.size()) +
                                   " x values but " + std::to_string(s.y.size()) + " y values");
+  for (const Series& s : series)
+    if (!(s.low.empty() && s.high.empty()) && (s.low.size() != s.y.size() || s.high.size() != s.y.size()))
+      throw std::invalid_argument("plot series '" + s.label + "' has a band of " + std::to_string(s.low.size()) +
+                                  " low and " + std::to_string(s.high.size()) + " high values for " +
+                                  std::to_string(s.y.size()) + " y values");
   cv::Mat img(o.height, o.width, CV_8UC3, cv::Scalar(255, 255, 255));
 
   // Data ranges.
@@ -87,6 +92,7 @@ cv::Mat plot_lines(const std::vector<Series>& series, const PlotOptions& o) {
       any = true;
       x_lo = std::min(x_lo, s.x[i]), x_hi = std::max(x_hi, s.x[i]);
       dy_lo = std::min(dy_lo, s.y[i]), dy_hi = std::max(dy_hi, s.y[i]);
+      if (!s.low.empty()) dy_lo = std::min(dy_lo, s.low[i]), dy_hi = std::max(dy_hi, s.high[i]);
     }
   if (x_hi - x_lo < 1e-12) x_lo -= 0.5, x_hi += 0.5;
   if (!(y_hi > y_lo)) {
@@ -155,8 +161,18 @@ cv::Mat plot_lines(const std::vector<Series>& series, const PlotOptions& o) {
       turned.copyTo(img(cv::Rect(cx, cy, turned.cols, turned.rows)));
   }
 
-  // Series, clipped to the plot area.
+  // Series, clipped to the plot area: the bands first, shaded, so every line stays on top.
   cv::Mat plot = img(area);
+  for (size_t k = 0; k < series.size(); ++k) {
+    const Series& s = series[k];
+    if (s.low.empty()) continue;
+    std::vector<cv::Point> outline;
+    for (size_t i = 0; i < s.x.size(); ++i) outline.push_back({px(s.x[i]) - area.x, py(s.high[i]) - area.y});
+    for (size_t i = s.x.size(); i-- > 0;) outline.push_back({px(s.x[i]) - area.x, py(s.low[i]) - area.y});
+    cv::Mat shade = plot.clone();
+    cv::fillPoly(shade, std::vector<std::vector<cv::Point>>{outline}, colour_of(s, k), cv::LINE_AA);
+    cv::addWeighted(shade, 0.2, plot, 0.8, 0, plot);
+  }
   for (size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
     const cv::Scalar& colour = colour_of(s, k);

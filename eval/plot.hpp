@@ -16,6 +16,9 @@ struct Series {
   // Lets a grid of curves say one thing by colour and another by shape.
   int colour = -1;
   int marker = -1;
+  // A band around y, shaded in the series' colour (e.g. the range over seeds): as long as y,
+  // or empty for none.
+  std::vector<double> low, high;
 };
 
 struct PlotOptions {
@@ -29,7 +32,7 @@ struct PlotOptions {
 };
 
 // The plot as a BGR image (options.height x options.width). Throws std::invalid_argument
-// for a series whose x and y lengths differ.
+// for a series whose x and y lengths differ, or whose band is neither empty nor as long as y.
 cv::Mat plot_lines(const std::vector<Series>& series, const PlotOptions& options);
 
 // Writes plot_lines(...) as PNG to path; throws std::runtime_error naming the path if the

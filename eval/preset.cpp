@@ -21,6 +21,13 @@ EnvConfig ExperimentConfig::env_for(const std::string& mode) const {
   return e;
 }
 
+ExperimentConfig ExperimentConfig::at_seed(uint64_t s) const {
+  ExperimentConfig one = *this;
+  one.seed = s;
+  one.seeds.clear();
+  return one;
+}
+
 void ExperimentConfig::validate() const {
   auto fail = [&](const std::string& what) { throw std::invalid_argument("experiment " + quoted(name) + ": " + what); };
   auto check_members = [&](const char* key, const std::vector<std::string>& v, std::set<std::string> allowed) {
@@ -58,6 +65,11 @@ void ExperimentConfig::validate() const {
   if (eval_episodes < 1) fail("eval_episodes must be at least 1");
   if (curve_eval_episodes < 0) fail("curve_eval_episodes must not be negative");
   if (seed >= (uint64_t{1} << 32)) fail("seed must be below 2^32");
+  std::set<uint64_t> seen_seeds;
+  for (uint64_t s : seeds) {
+    if (s >= (uint64_t{1} << 32)) fail("seeds must be below 2^32, not " + std::to_string(s));
+    if (!seen_seeds.insert(s).second) fail("seeds lists " + std::to_string(s) + " twice");
+  }
   check_either("actions", actions, "greedy", "sample");
   env.validate();
 }
@@ -86,6 +98,7 @@ json ExperimentConfig::to_json() const {
             {"eval_episodes", eval_episodes}, {"curve_eval_episodes", curve_eval_episodes}, {"seed", seed},
             {"oracle", per_mode_json(modes, oracle)}, {"oracle_margin", per_mode_json(modes, oracle_margin)},
             {"actions", actions}, {"env", env.to_json()}};
+  if (!seeds.empty()) j["seeds"] = seeds;  // absent for one seed, as before the key existed
   train::TrainConfig::each_setting([&](const train::Setting& s, auto) {
     j[s.key] = per_mode_json(modes, [&](const std::string& mode) { return train.for_mode(mode).to_json().at(s.key); });
   });
@@ -175,7 +188,7 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
   ExperimentConfig c;
   static const std::set<std::string> keys = {
       "name", "description", "algos", "models", "modes", "rounds", "episodes_per_round", "eval_episodes",
-      "curve_eval_episodes", "seed", "oracle", "oracle_margin", "actions", "env", "expected_minutes"};
+      "curve_eval_episodes", "seed", "seeds", "oracle", "oracle_margin", "actions", "env", "expected_minutes"};
   for (const auto& [key, value] : j.items()) {
     if (removed_keys().count(key))
       throw std::invalid_argument("experiment config: " + quoted(key) +
@@ -195,6 +208,13 @@ ExperimentConfig ExperimentConfig::from_json(const json& j) {
     c.eval_episodes = integer_key(j, "eval_episodes", c.eval_episodes);
     c.curve_eval_episodes = integer_key(j, "curve_eval_episodes", c.curve_eval_episodes);
     c.seed = integer_key(j, "seed", c.seed);
+    if (j.contains("seeds")) {
+      const json& v = j.at("seeds");
+      if (!v.is_array() || v.empty())
+        throw std::invalid_argument("experiment config: seeds must be a non-empty list of whole numbers, got " +
+                                    v.dump());
+      for (const json& s : v) c.seeds.push_back(integer_value<uint64_t>(s, "seeds"));
+    }
     read_per_mode<std::string>(j, "oracle", c.modes, c.oracle,
                                [](const json& v) { return v.get<std::string>(); });
     read_per_mode<double>(j, "oracle_margin", c.modes, c.oracle_margin, [](const json& v) {

@@ -25,6 +25,10 @@ struct ExperimentConfig {
   int eval_episodes = 100;        // per cell and split, at the end
   int curve_eval_episodes = 100;  // MT episodes after each round (0: no curve)
   uint64_t seed = 1;              // run seed (train maps) and evaluation seed
+  // The seeds every cell runs at, once each (a table across seeds); empty: `seed` alone. The
+  // cells at `seed` keep their plain folder names, so a table grown from one seed to several
+  // finds the cells it has.
+  std::vector<uint64_t> seeds;
   PerMode<std::string> oracle{"direct"};  // labels and the upper-bound row: direct | scan
   PerMode<double> oracle_margin{8};       // the oracle's clearance beyond reach (EnvConfig::oracle_margin)
   std::string actions = "sample"; // how the evaluated networks act: sample (and greedy too) | greedy
@@ -32,6 +36,10 @@ struct ExperimentConfig {
   PerMode<train::TrainConfig> train;
   EnvConfig env;                  // image size etc.; default: the paper's 300x168
 
+  // The seeds the cells run at: `seeds`, or `seed` when it is empty.
+  std::vector<uint64_t> cell_seeds() const { return seeds.empty() ? std::vector<uint64_t>{seed} : seeds; }
+  // This preset with one seed, s: the run and evaluation seed of its cells at s.
+  ExperimentConfig at_seed(uint64_t s) const;
   // env with the mode's oracle_margin: what the mode's oracle and its cells' runs are built from.
   EnvConfig env_for(const std::string& mode) const;
   void validate() const;  // throws std::invalid_argument naming the bad key

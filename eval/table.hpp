@@ -3,7 +3,9 @@
 // (algorithm x model x mode), each trained by the BC/DAgger loop and evaluated on MT (train
 // instructions, MT-eval maps) and ZSL (test instructions, ZSL-eval maps), plus the oracle's
 // accuracy per mode as an upper bound. Writers give Markdown (our numbers with 95% Wilson
-// intervals, the paper's beside them), CSV, JSON and the learning-curve PNG.
+// intervals, the paper's beside them), CSV, JSON and the learning-curve PNG. A preset of
+// several seeds runs every cell once per seed; the Markdown then gives each cell's mean over
+// seeds with their spread, the CSV and JSON every seed's score as well.
 #include <algorithm>
 #include <functional>
 #include <map>
@@ -13,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "eval/plot.hpp"
 #include "eval/preset.hpp"
 #include "generator/config.hpp"
 #include "train/dagger.hpp"
@@ -53,6 +56,7 @@ struct CellResult {
   std::string gemm;
   int threads = 0;
   std::string finished;
+  uint64_t seed = 0;  // the run and evaluation seed
 };
 nlohmann::json to_json(const CellResult& c);
 CellResult cell_from_json(const nlohmann::json& j);
@@ -61,6 +65,7 @@ struct OracleRow {
   std::string mode;
   std::string variant;  // "direct" | "scan"
   Score mt, zsl;
+  uint64_t seed = 0;  // whose evaluation maps: the preset's `seed`
 };
 
 struct TableResult {
@@ -69,6 +74,9 @@ struct TableResult {
   int eval_episodes = 0;
   std::string actions = "greedy";  // how the learned policies acted: greedy | sample
   std::vector<std::string> modes;  // column order
+  // The preset's seeds; with more than one, a cell is its seeds' CellResults (same algo,
+  // model and mode) and the Markdown shows their mean and spread.
+  std::vector<uint64_t> seeds;
   std::vector<CellResult> cells;
   std::vector<OracleRow> oracle;
   double wall_seconds = 0;
@@ -83,13 +91,24 @@ std::string oracle_line(const OracleRow& row);
 std::string to_markdown(const TableResult& t);
 std::string to_csv(const TableResult& t);
 nlohmann::json to_json(const TableResult& t);
-// Writes accuracy.md, accuracy.csv, accuracy.json and learning_curve.png into dir
+// The learning-curve figure, one panel per mode (in t.modes' order), one series per row
+// (algorithm and model): the MT accuracy after each round, with several seeds their mean per
+// round and a band from the lowest to the highest seed's.
+struct CurvePanel {
+  PlotOptions options;
+  std::vector<Series> series;
+};
+std::vector<CurvePanel> curve_panels(const TableResult& t);
+
+// Writes accuracy.md, accuracy.csv, accuracy.json and learning_curve.png (curve_panels side
+// by side) into dir
 // (created if missing); each file atomically (temporary sibling, then rename).
 void write_table(const std::string& dir, const TableResult& t);
 
 // Running the grid. Layout of out_dir:
 //   cells/<algo>-<model>-<mode>/   the cell's BC/DAgger run dir (train/dagger.hpp; resumable)
-//   cells/<algo>-<model>-<mode>/result.json   the cell's final MT/ZSL scores (written last)
+//   cells/<algo>-<model>-<mode>-s<seed>/   the same at another of the preset's seeds
+//   cells/<name>/result.json       the cell's final MT/ZSL scores (written last)
 //   oracle-<mode>.json             the oracle's MT/ZSL scores
 //   accuracy.md|csv|json, learning_curve.png   rewritten after every cell
 // A rerun skips every cell whose result.json matches the config, and resumes a cell whose
@@ -104,9 +123,9 @@ struct TableRunOptions {
   // that has other cells). For a table kept as its cells' result files (docs/tables/full)
   // while cells are still to run.
   bool finished_only = false;
-  // Train only these cells (names as in cells/, e.g. "dagger-ga-hard"); the others are left
-  // out unless finished earlier, as with finished_only. Empty: every cell. A name that is not
-  // a cell of the preset is an error.
+  // Train only these cells (names as in cells/, e.g. "dagger-ga-hard", "dagger-ga-hard-s2";
+  // cell_folder); the others are left out unless finished earlier, as with finished_only.
+  // Empty: every cell. A name that is not a cell of the preset is an error.
   std::vector<std::string> only_cells;
   // Write accuracy.md|csv|json and the learning curve (after every cell and at the end).
   // run_table_jobs turns it off for its listing and final passes and writes once itself.
@@ -114,9 +133,7 @@ struct TableRunOptions {
 
   // Whether this run may train `cell` (a name as in cells/): not with finished_only, and
   // only a listed cell when only_cells is given.
-  bool may_train(const std::string& cell) const {
-    return !finished_only && (only_cells.empty() || std::count(only_cells.begin(), only_cells.end(), cell) > 0);
-  }
+  bool may_train(const std::string& cell) const;
 };
 
 TableResult run_table(const TableRunOptions& options);
@@ -126,12 +143,21 @@ TableResult run_table(const TableRunOptions& options);
 inline constexpr char kFinishedEarlier[] = ": finished earlier";
 inline constexpr char kLeftOut[] = ": not finished, left out";
 
-// A cell's name, as its folder in cells/: "dagger-ga-hard".
+// A cell's name at the preset's `seed`, as its folder in cells/: "dagger-ga-hard".
 std::string cell_name(const std::string& algo, const std::string& model, const std::string& mode);
+// A cell's name at `seed`: the name above at the preset's `seed` (so the cells of a table
+// recorded before "seeds" existed are found as they are), "dagger-ga-hard-s2" at another.
+std::string cell_name(const ExperimentConfig& c, const std::string& algo, const std::string& model,
+                      const std::string& mode, uint64_t seed);
 
-// The preset's cells in the table's order (mode by mode, BC before DAgger, Concat before GA),
-// named as their folders in cells/: "bc-concat-easy", ...
+// The preset's cells in the table's order (seed by seed in the order of `seeds`, then mode by
+// mode, BC before DAgger, Concat before GA), named as their folders in cells/.
 std::vector<std::string> cell_names(const ExperimentConfig& c);
+
+// The folder name of the cell `--cell wanted` names: a name of cell_names, or one at the
+// preset's `seed` with its seed spelled out ("dagger-ga-hard-s1" for "dagger-ga-hard").
+// Throws std::invalid_argument listing the preset's cells for any other.
+std::string cell_folder(const ExperimentConfig& c, const std::string& wanted);
 
 // The BC/DAgger run of one cell: the preset's settings, with the mode's own value of each
 // per-mode key (rounds, episodes_per_round, oracle, oracle_margin, the training settings).

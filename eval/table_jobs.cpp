@@ -116,7 +116,8 @@ TableResult run_table_jobs(const TableJobsOptions& options) {
   listing.write_files = false;
   const TableResult before = run_table(listing);
   std::set<std::string> finished;
-  for (const CellResult& c : before.cells) finished.insert(cell_name(c.algo, c.model, c.mode));
+  for (const CellResult& c : before.cells)
+    finished.insert(cell_name(options.run.config, c.algo, c.model, c.mode, c.seed));
   std::vector<std::string> pending;
   for (const std::string& name : cell_names(options.run.config))
     if (options.run.may_train(name) && !finished.count(name)) pending.push_back(name);

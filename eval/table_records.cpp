@@ -28,7 +28,7 @@ Score score_from_json(const json& j) {
 json to_json(const CellResult& c) {
   json j = {{"algo", c.algo}, {"model", c.model}, {"mode", c.mode}, {"mt", to_json(c.mt)},
             {"zsl", to_json(c.zsl)}, {"curve", c.curve}, {"wall_seconds", c.wall_seconds},
-            {"run_dir", c.run_dir}};
+            {"run_dir", c.run_dir}, {"seed", c.seed}};
   if (c.greedy_mt.episodes > 0) j["greedy_mt"] = to_json(c.greedy_mt);
   if (c.greedy_zsl.episodes > 0) j["greedy_zsl"] = to_json(c.greedy_zsl);
   if (auto p = paper_number(c.algo, c.model, c.mode)) j["paper"] = {{"mt", p->mt}, {"zsl", p->zsl}};
@@ -46,6 +46,7 @@ CellResult cell_from_json(const json& j) {
   c.curve = j.at("curve").get<std::vector<double>>();
   c.wall_seconds = j.value("wall_seconds", 0.0);
   c.run_dir = j.value("run_dir", std::string());
+  c.seed = j.value("seed", uint64_t{0});  // cells of earlier versions: their record's key has it
   if (j.contains("greedy_mt")) c.greedy_mt = score_from_json(j.at("greedy_mt"));
   if (j.contains("greedy_zsl")) c.greedy_zsl = score_from_json(j.at("greedy_zsl"));
   if (j.contains("ran")) {

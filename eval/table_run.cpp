@@ -7,7 +7,6 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
-#include <tuple>
 
 #include "base/atomic_file.hpp"
 #include "base/error_text.hpp"
@@ -91,16 +90,25 @@ bool same_record(const json& record, const json& key, const json& options, std::
   return true;
 }
 
-// The cells, mode by mode, in the paper's row order: (algo, model, mode).
-std::vector<std::tuple<std::string, std::string, std::string>> cell_grid(const ExperimentConfig& c) {
-  std::vector<std::tuple<std::string, std::string, std::string>> grid;
-  for (const std::string& mode : c.modes)
-    for (const char* algo : {"bc", "dagger"})
-      for (const char* model : {"concat", "ga"})
-        if (std::count(c.algos.begin(), c.algos.end(), algo) && std::count(c.models.begin(), c.models.end(), model))
-          grid.emplace_back(algo, model, mode);
+struct CellSpec {
+  std::string algo, model, mode;
+  uint64_t seed;
+};
+
+// The cells seed by seed (a whole table per seed, so the first seed's is complete early),
+// then mode by mode in the paper's row order.
+std::vector<CellSpec> cell_grid(const ExperimentConfig& c) {
+  std::vector<CellSpec> grid;
+  for (uint64_t seed : c.cell_seeds())
+    for (const std::string& mode : c.modes)
+      for (const char* algo : {"bc", "dagger"})
+        for (const char* model : {"concat", "ga"})
+          if (std::count(c.algos.begin(), c.algos.end(), algo) && std::count(c.models.begin(), c.models.end(), model))
+            grid.push_back({algo, model, mode, seed});
   return grid;
 }
+
+constexpr char kSeedMark[] = "-s";  // before the seed in a cell's name
 
 }  // namespace
 
@@ -108,10 +116,36 @@ std::string cell_name(const std::string& algo, const std::string& model, const s
   return algo + "-" + model + "-" + mode;
 }
 
+std::string cell_name(const ExperimentConfig& c, const std::string& algo, const std::string& model,
+                      const std::string& mode, uint64_t seed) {
+  return cell_name(algo, model, mode) + (seed == c.seed ? "" : kSeedMark + std::to_string(seed));
+}
+
 std::vector<std::string> cell_names(const ExperimentConfig& c) {
   std::vector<std::string> names;
-  for (const auto& [algo, model, mode] : cell_grid(c)) names.push_back(cell_name(algo, model, mode));
+  for (const CellSpec& s : cell_grid(c)) names.push_back(cell_name(c, s.algo, s.model, s.mode, s.seed));
   return names;
+}
+
+std::string cell_folder(const ExperimentConfig& c, const std::string& wanted) {
+  const std::vector<std::string> names = cell_names(c);
+  if (std::count(names.begin(), names.end(), wanted)) return wanted;
+  const std::string at_seed = kSeedMark + std::to_string(c.seed);
+  if (wanted.size() > at_seed.size() && wanted.compare(wanted.size() - at_seed.size(), at_seed.size(), at_seed) == 0) {
+    const std::string plain = wanted.substr(0, wanted.size() - at_seed.size());
+    if (std::count(names.begin(), names.end(), plain)) return plain;
+  }
+  std::string all;
+  for (const std::string& n : names) all += (all.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("no cell " + wanted + " in preset " + quoted(c.name) + " (its cells: " + all + ")");
+}
+
+bool TableRunOptions::may_train(const std::string& cell) const {
+  if (finished_only) return false;
+  if (only_cells.empty()) return true;
+  for (const std::string& wanted : only_cells)
+    if (cell_folder(config, wanted) == cell) return true;
+  return false;
 }
 
 train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& algo, const std::string& model,
@@ -135,13 +169,7 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
 TableResult run_table(const TableRunOptions& options) {
   const ExperimentConfig& c = options.config;
   c.validate();
-  const std::vector<std::string> names = cell_names(c);
-  for (const std::string& wanted : options.only_cells)
-    if (!std::count(names.begin(), names.end(), wanted)) {
-      std::string all;
-      for (const std::string& n : names) all += (all.empty() ? "" : ", ") + n;
-      throw std::invalid_argument("no cell " + wanted + " in preset " + quoted(c.name) + " (its cells: " + all + ")");
-    }
+  for (const std::string& wanted : options.only_cells) cell_folder(c, wanted);  // throws for a cell it has not
   const auto start = Clock::now();
   fs::create_directories(fs::path(options.out_dir) / "cells");
   write_json(fs::path(options.out_dir) / "experiment.json", c.to_json());
@@ -152,6 +180,7 @@ TableResult run_table(const TableRunOptions& options) {
   t.eval_episodes = c.eval_episodes;
   t.actions = c.actions;
   t.modes = c.modes;
+  t.seeds = c.cell_seeds();
 
   // The oracle's row first: cheap, and an upper bound to read the cells against.
   for (const std::string& mode : c.modes) {
@@ -167,6 +196,7 @@ TableResult run_table(const TableRunOptions& options) {
       row.variant = variant;
       row.mt = score_from_json(cached->at("mt"));
       row.zsl = score_from_json(cached->at("zsl"));
+      row.seed = c.seed;
     } else {
       Oracle oracle(mode_env, parse_oracle_variant(variant));
       EvalOptions e;
@@ -179,7 +209,7 @@ TableResult run_table(const TableRunOptions& options) {
       const AccuracyReport mt = evaluate_accuracy(e, oracle);
       e.split = Split::Test;
       const AccuracyReport zsl = evaluate_accuracy(e, oracle);
-      row = {mode, variant, score_of(mt), score_of(zsl)};
+      row = {mode, variant, score_of(mt), score_of(zsl), c.seed};
       write_json(file, {{"schema", train::kRecordSchema}, {"key", key}, {"mode", mode}, {"variant", variant},
                         {"mt", to_json(row.mt)}, {"zsl", to_json(row.zsl)}});
     }
@@ -187,26 +217,31 @@ TableResult run_table(const TableRunOptions& options) {
     t.oracle.push_back(row);
   }
 
-  // The cells, mode by mode, in the paper's row order.
-  const std::vector<std::tuple<std::string, std::string, std::string>> grid = cell_grid(c);
+  // The cells, seed by seed, mode by mode, in the paper's row order.
+  const std::vector<CellSpec> grid = cell_grid(c);
+  const bool several_seeds = t.seeds.size() > 1;
 
   for (size_t k = 0; k < grid.size(); ++k) {
-    // Plain copies: lambdas below capture them (structured bindings cannot be captured in C++17).
-    const std::string algo = std::get<0>(grid[k]), model = std::get<1>(grid[k]), mode = std::get<2>(grid[k]);
-    const std::string name = cell_name(algo, model, mode);
+    const std::string algo = grid[k].algo, model = grid[k].model, mode = grid[k].mode;
+    // The preset at this cell's seed: its run, its evaluation maps and its record's key.
+    const ExperimentConfig cs = c.at_seed(grid[k].seed);
+    const std::string name = cell_name(c, algo, model, mode, cs.seed);
     const fs::path run_dir = fs::path(options.out_dir) / "cells" / name;
     const fs::path result_file = run_dir / "result.json";
     const std::string label = "cell " + std::to_string(k + 1) + "/" + std::to_string(grid.size()) + " " +
-                              row_name(algo, model) + " " + mode;
+                              row_name(algo, model) + " " + mode +
+                              (several_seeds ? " seed " + std::to_string(cs.seed) : "");
     auto cached = read_json_if(result_file);
     train::DaggerOptions dagger =
-        cell_options(c, algo, model, mode, run_dir.string(), options.threads, options.progress);
-    // The BC cell of the same model and mode ran first (grid order); its round 1 is this one's.
+        cell_options(cs, algo, model, mode, run_dir.string(), options.threads, options.progress);
+    // The BC cell of the same model, mode and seed ran first (grid order); its round 1 is this one's.
     if (algo == "dagger" && std::count(c.algos.begin(), c.algos.end(), "bc"))
-      dagger.first_round_from = (fs::path(options.out_dir) / "cells" / cell_name("bc", model, mode)).string();
+      dagger.first_round_from =
+          (fs::path(options.out_dir) / "cells" / cell_name(c, "bc", model, mode, cs.seed)).string();
     std::string why;
-    if (cached && same_record(*cached, eval_key(c, c.env), dagger.to_json(), why)) {
+    if (cached && same_record(*cached, eval_key(cs, cs.env), dagger.to_json(), why)) {
       CellResult cell = cell_from_json(cached->at("cell"));
+      cell.seed = cs.seed;  // its key's: records of earlier versions leave it out of the cell
       say(options.progress, label + kFinishedEarlier + " (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +
                                 ", ZSL " + std::to_string(cell.zsl.accuracy).substr(0, 5) + ")");
       t.cells.push_back(cell);
@@ -232,7 +267,7 @@ TableResult run_table(const TableRunOptions& options) {
         e.mode = parse_mode(mode);
         e.split = Split::Train;
         e.episodes = static_cast<uint64_t>(c.curve_eval_episodes);
-        e.seed = c.seed;
+        e.seed = cs.seed;
         e.threads = options.threads;
         return evaluate_checkpoint(checkpoint, e).to_json();
       };
@@ -243,12 +278,13 @@ TableResult run_table(const TableRunOptions& options) {
     e.env = c.env;
     e.mode = parse_mode(mode);
     e.episodes = static_cast<uint64_t>(c.eval_episodes);
-    e.seed = c.seed;
+    e.seed = cs.seed;
     e.threads = options.threads;
     CellResult cell;
     cell.algo = algo;
     cell.model = model;
     cell.mode = mode;
+    cell.seed = cs.seed;
     // The learning curve above is always greedy; the final scores use the preset's rule,
     // and with sampling the greedy scores on the same maps as well.
     e.actions = train::parse_action_choice(c.actions);
@@ -272,7 +308,7 @@ TableResult run_table(const TableRunOptions& options) {
     cell.gemm = train::nn::gemm_backend_name(train::nn::gemm_backend());
     cell.threads = train::nn::threads_for(options.threads);
     cell.finished = utc_minute();
-    write_json(result_file, {{"schema", train::kRecordSchema}, {"key", eval_key(c, c.env)},
+    write_json(result_file, {{"schema", train::kRecordSchema}, {"key", eval_key(cs, cs.env)},
                              {"options", dagger.to_json()}, {"cell", to_json(cell)}});
     say(options.progress, label + ": MT " + std::to_string(cell.mt.accuracy).substr(0, 5) + ", ZSL " +
                               std::to_string(cell.zsl.accuracy).substr(0, 5) + " (" +

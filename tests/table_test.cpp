@@ -29,10 +29,10 @@ TableResult sample_table() {
   t.modes = {"easy"};
   // Inserted out of the paper's order: the writers must sort rows.
   t.cells.push_back({"dagger", "ga", "easy", score(96, 100, 0.9016, 0.9843), score(88, 100, 0.8018, 0.9282),
-                     {0.5, 0.8, 0.9, 0.96}, 120, "cells/dagger-ga-easy", {}, {}, "", 0, ""});
+                     {0.5, 0.8, 0.9, 0.96}, 120, "cells/dagger-ga-easy", {}, {}, "", 0, "", 1});
   t.cells.push_back({"bc", "concat", "easy", score(80, 100, 0.7112, 0.8666), score(60, 100, 0.5020, 0.6906),
-                     {0.4, 0.6, 0.7, 0.8}, 100, "cells/bc-concat-easy", {}, {}, "", 0, ""});
-  t.oracle.push_back({"easy", "direct", score(100, 100, 0.9630, 1.0), score(100, 100, 0.9630, 1.0)});
+                     {0.4, 0.6, 0.7, 0.8}, 100, "cells/bc-concat-easy", {}, {}, "", 0, "", 1});
+  t.oracle.push_back({"easy", "direct", score(100, 100, 0.9630, 1.0), score(100, 100, 0.9630, 1.0), 1});
   return t;
 }
 
@@ -104,11 +104,12 @@ TEST(TableTest, MarkdownCoversSeveralModes) {
 TEST(TableTest, CsvHasOneRowPerCellAndSplit) {
   std::vector<std::string> lines = lines_of(to_csv(sample_table()));
   ASSERT_EQ(lines.size(), 7u);
-  EXPECT_EQ(lines[0], "algo,model,mode,split,episodes,successes,accuracy,ci_low,ci_high,paper,actions");
-  EXPECT_EQ(lines[1], "bc,concat,easy,mt,100,80,0.8000,0.7112,0.8666,0.86,greedy");
-  EXPECT_EQ(lines[2], "bc,concat,easy,zsl,100,60,0.6000,0.5020,0.6906,0.71,greedy");
-  EXPECT_EQ(lines[3], "dagger,ga,easy,mt,100,96,0.9600,0.9016,0.9843,0.94,greedy");
-  EXPECT_EQ(lines[5], "oracle,direct,easy,mt,100,100,1.0000,0.9630,1.0000,,");
+  // One seed: no aggregate rows (each cell's row is its only seed's).
+  EXPECT_EQ(lines[0], "algo,model,mode,split,episodes,successes,accuracy,ci_low,ci_high,paper,actions,seed,seeds,sd,min,max");
+  EXPECT_EQ(lines[1], "bc,concat,easy,mt,100,80,0.8000,0.7112,0.8666,0.86,greedy,1,1,,,");
+  EXPECT_EQ(lines[2], "bc,concat,easy,zsl,100,60,0.6000,0.5020,0.6906,0.71,greedy,1,1,,,");
+  EXPECT_EQ(lines[3], "dagger,ga,easy,mt,100,96,0.9600,0.9016,0.9843,0.94,greedy,1,1,,,");
+  EXPECT_EQ(lines[5], "oracle,direct,easy,mt,100,100,1.0000,0.9630,1.0000,,,1,1,,,");
 }
 
 // A table of sampled policies: the first table and the checks use the sampled scores, a
@@ -137,9 +138,9 @@ TEST(TableTest, SampledTablesShowTheGreedyScoresToo) {
 
   lines = lines_of(to_csv(t));
   ASSERT_EQ(lines.size(), 11u);
-  EXPECT_EQ(lines[1], "bc,concat,easy,mt,100,80,0.8000,0.7112,0.8666,0.86,sample");
-  EXPECT_EQ(lines[3], "bc,concat,easy,mt,100,75,0.7500,0.6557,0.8242,0.86,greedy");
-  EXPECT_EQ(lines[8], "dagger,ga,easy,zsl,100,70,0.7000,0.6042,0.7810,0.85,greedy");
+  EXPECT_EQ(lines[1], "bc,concat,easy,mt,100,80,0.8000,0.7112,0.8666,0.86,sample,1,1,,,");
+  EXPECT_EQ(lines[3], "bc,concat,easy,mt,100,75,0.7500,0.6557,0.8242,0.86,greedy,1,1,,,");
+  EXPECT_EQ(lines[8], "dagger,ga,easy,zsl,100,70,0.7000,0.6042,0.7810,0.85,greedy,1,1,,,");
 
   nlohmann::json j = to_json(t);
   EXPECT_EQ(j["actions"], "sample");
