@@ -9,6 +9,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -87,6 +88,99 @@ TEST(TableRecordsTest, TheFullTablesRecordedCellsAreStillFound) {
   fs::remove_all(dir);
 }
 
+
+// With "seeds" added, the full preset still finds its recorded cells (seed 1, its "seed") as
+// they are, and leaves the other seed's cells out: their folders and keys are others.
+TEST(TableRecordsTest, TheFullTablesRecordedCellsAreFoundWithMoreSeeds) {
+  const fs::path dir = tiny_folder("recorded_seeds");
+  const fs::path out = dir / "full";
+  fs::copy(fs::path(RAYGATE_SOURCE_DIR) / "docs/tables/full", out, fs::copy_options::recursive);
+  nlohmann::json preset = nlohmann::json::parse(std::ifstream(fs::path(RAYGATE_SOURCE_DIR) / "data/experiments/full.json"));
+  preset["seeds"] = {1, 2};
+  std::ofstream(dir / "full.json") << preset.dump();
+  auto [code, table, err] = run_command(dir, "full",
+                                        std::string(RAYGATE_BINARY) + " table --config " + (dir / "full.json").string() +
+                                            " --out " + out.string() + " --finished-only");
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_EQ(count_of(err, kFinishedEarlier), 12u) << err;
+  EXPECT_EQ(count_of(err, kLeftOut), 12u) << err;
+  EXPECT_NE(err.find("DAgger GA hard seed 2: not finished, left out (--finished-only)"), std::string::npos) << err;
+  EXPECT_EQ(count_of(err, "seed 1" + std::string(kFinishedEarlier)), 12u) << err;
+  EXPECT_NE(table.find("| DAgger GA | 0.976 (1 of 2 seeds) |"), std::string::npos) << table;
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(out / "accuracy.json"));
+  ASSERT_EQ(j["cells"].size(), 12u);
+  for (const auto& c : j["cells"]) EXPECT_EQ(c["seed"], 1) << c;
+  EXPECT_FALSE(fs::exists(out / "cells" / "dagger-ga-hard-s2" / "result.json"));
+  fs::remove_all(dir);
+}
+
+// A preset of two seeds runs each cell twice, at each seed (its run's and its evaluation's),
+// the second seed's in folders of their own; --cell NAME-sSEED trains that one only.
+TEST(TableRunTest, EachCellRunsOncePerSeed) {
+  const fs::path dir = make_scratch_folder("table_seeds");
+  nlohmann::json preset = kTinyPreset;
+  preset["algos"] = {"bc"};
+  preset["models"] = {"ga"};
+  preset["rounds"] = 1;
+  preset["seeds"] = {4, 9};
+  std::ofstream(dir / "tiny.json") << preset.dump();
+  const fs::path out = dir / "results";
+  auto [code, printed, err] = run_command(dir, "seeds", table_command(dir, out, "--threads 2"));
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_NE(err.find("cell 1/2 BC GA easy seed 4: "), std::string::npos) << err;
+  EXPECT_NE(err.find("cell 2/2 BC GA easy seed 9: "), std::string::npos) << err;
+  std::map<uint64_t, nlohmann::json> by_seed;
+  for (const char* cell : {"bc-ga-easy", "bc-ga-easy-s9"}) {
+    const nlohmann::json record = nlohmann::json::parse(std::ifstream(out / "cells" / cell / "result.json"));
+    const uint64_t seed = record["options"]["seed"].get<uint64_t>();
+    EXPECT_EQ(record["key"]["seed"], seed) << cell << ": evaluated at its own seed";
+    EXPECT_EQ(record["cell"]["seed"], seed) << cell;
+    by_seed[seed] = record;
+  }
+  ASSERT_EQ(by_seed.size(), 2u) << "two seeds";
+  EXPECT_TRUE(by_seed.count(4) && by_seed.count(9));
+  // The seed-4 cell is the one a single-seed preset at seed 4 records: the same key and options.
+  const ExperimentConfig one = ExperimentConfig::from_json([&] {
+    nlohmann::json p = preset;
+    p.erase("seeds");
+    return p;
+  }());
+  EXPECT_EQ(by_seed[4]["options"], cell_options(one, "bc", "ga", "easy", (out / "cells" / "bc-ga-easy").string(), 2,
+                                                true).to_json());
+  // Each seed's maps: its shard is named by its own run seed.
+  auto shard_names = [&](const char* cell) {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(out / "cells" / cell / "data")) names.push_back(e.path().filename());
+    return names;
+  };
+  EXPECT_NE(shard_names("bc-ga-easy"), shard_names("bc-ga-easy-s9"));
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(out / "accuracy.json"));
+  EXPECT_EQ(j["seeds"], nlohmann::json({4, 9}));
+  ASSERT_EQ(j["cells"].size(), 2u);
+  ASSERT_EQ(j["aggregate"].size(), 1u);
+  EXPECT_EQ(j["aggregate"][0]["mt"]["seeds"], 2);
+  EXPECT_NEAR(j["aggregate"][0]["mt"]["mean"].get<double>(),
+              (j["cells"][0]["mt"]["accuracy"].get<double>() + j["cells"][1]["mt"]["accuracy"].get<double>()) / 2,
+              1e-12);
+  EXPECT_NE(printed.find("Each cell ran once per seed (4, 9)"), std::string::npos) << printed;
+
+  // --cell with a seed: only that seed's cell trains, in a fresh folder.
+  const fs::path only = dir / "only";
+  auto [only_code, only_printed, only_err] = run_command(dir, "only", table_command(dir, only, "--threads 2 --cell bc-ga-easy-s9"));
+  ASSERT_EQ(only_code, 0) << only_err;
+  EXPECT_TRUE(fs::exists(only / "cells" / "bc-ga-easy-s9" / "result.json"));
+  EXPECT_FALSE(fs::exists(only / "cells" / "bc-ga-easy")) << "the other seed's cell did not run";
+  EXPECT_NE(only_err.find("BC GA easy seed 4: not finished, left out (not a --cell)"), std::string::npos) << only_err;
+  EXPECT_EQ(nlohmann::json::parse(std::ifstream(only / "cells" / "bc-ga-easy-s9" / "result.json"))["cell"]["mt"],
+            by_seed[9]["cell"]["mt"])
+      << "the same cell as in the run of both seeds";
+  auto [bad_code, bad_out, bad_err] = run_command(dir, "bad", table_command(dir, only, "--cell bc-ga-easy-s5"));
+  EXPECT_NE(bad_code, 0);
+  EXPECT_NE(bad_err.find("raygate: error: no cell bc-ga-easy-s5 in preset 'tiny' (its cells: bc-ga-easy, bc-ga-easy-s9)"),
+            std::string::npos)
+      << bad_err;
+  fs::remove_all(dir);
+}
 
 // The whole grid at a tiny size through the command line: every file written, the table
 // printed, and a rerun that recomputes nothing.
