@@ -115,7 +115,8 @@ TEST(TableRecordsTest, TheFullTablesRecordedCellsAreFoundWithMoreSeeds) {
 }
 
 // A preset of two seeds runs each cell twice, at each seed (its run's and its evaluation's),
-// the second seed's in folders of their own; --cell NAME-sSEED trains that one only.
+// the second seed's in folders of their own, side by side with --jobs; --cell NAME-sSEED
+// trains that one only.
 TEST(TableRunTest, EachCellRunsOncePerSeed) {
   const fs::path dir = make_scratch_folder("table_seeds");
   nlohmann::json preset = kTinyPreset;
@@ -125,8 +126,11 @@ TEST(TableRunTest, EachCellRunsOncePerSeed) {
   preset["seeds"] = {4, 9};
   std::ofstream(dir / "tiny.json") << preset.dump();
   const fs::path out = dir / "results";
-  auto [code, printed, err] = run_command(dir, "seeds", table_command(dir, out, "--threads 2"));
+  const std::string jobs_cmd = table_command(dir, out, "--threads 1 --jobs 2");
+  auto [code, printed, err] = run_command(dir, "seeds", jobs_cmd);
   ASSERT_EQ(code, 0) << err;
+  EXPECT_NE(err.find("0 cells finished earlier, 2 to run"), std::string::npos) << err;
+  EXPECT_NE(err.find("bc-ga-easy-s9: started (process "), std::string::npos) << err;
   EXPECT_NE(err.find("cell 1/2 BC GA easy seed 4: "), std::string::npos) << err;
   EXPECT_NE(err.find("cell 2/2 BC GA easy seed 9: "), std::string::npos) << err;
   std::map<uint64_t, nlohmann::json> by_seed;
@@ -145,7 +149,7 @@ TEST(TableRunTest, EachCellRunsOncePerSeed) {
     p.erase("seeds");
     return p;
   }());
-  EXPECT_EQ(by_seed[4]["options"], cell_options(one, "bc", "ga", "easy", (out / "cells" / "bc-ga-easy").string(), 2,
+  EXPECT_EQ(by_seed[4]["options"], cell_options(one, "bc", "ga", "easy", (out / "cells" / "bc-ga-easy").string(), 1,
                                                 true).to_json());
   // Each seed's maps: its shard is named by its own run seed.
   auto shard_names = [&](const char* cell) {
@@ -163,10 +167,13 @@ TEST(TableRunTest, EachCellRunsOncePerSeed) {
               (j["cells"][0]["mt"]["accuracy"].get<double>() + j["cells"][1]["mt"]["accuracy"].get<double>()) / 2,
               1e-12);
   EXPECT_NE(printed.find("Each cell ran once per seed (4, 9)"), std::string::npos) << printed;
+  auto [again_code, again, again_err] = run_command(dir, "again", jobs_cmd);
+  ASSERT_EQ(again_code, 0) << again_err;
+  EXPECT_NE(again_err.find("2 cells finished earlier, 0 to run"), std::string::npos) << again_err;
 
   // --cell with a seed: only that seed's cell trains, in a fresh folder.
   const fs::path only = dir / "only";
-  auto [only_code, only_printed, only_err] = run_command(dir, "only", table_command(dir, only, "--threads 2 --cell bc-ga-easy-s9"));
+  auto [only_code, only_printed, only_err] = run_command(dir, "only", table_command(dir, only, "--threads 1 --cell bc-ga-easy-s9"));
   ASSERT_EQ(only_code, 0) << only_err;
   EXPECT_TRUE(fs::exists(only / "cells" / "bc-ga-easy-s9" / "result.json"));
   EXPECT_FALSE(fs::exists(only / "cells" / "bc-ga-easy")) << "the other seed's cell did not run";
