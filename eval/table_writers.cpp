@@ -95,6 +95,43 @@ std::vector<std::pair<std::string, std::string>> rows_of(const TableResult& t) {
   return rows;
 }
 
+// The check line "GA above Concat in each mode at every seed": per seed whose GA and Concat
+// cells of every algorithm in the mode have finished, the mean of their splits.
+std::string ga_above_concat_by_seed(const TableResult& t, const std::string& mode) {
+  std::string line;
+  int above = 0, compared = 0;
+  for (uint64_t seed : t.seeds) {
+    double ga_sum = 0, concat_sum = 0;
+    int splits = 0;
+    bool complete = true;
+    for (const char* algo : {"bc", "dagger"}) {
+      const std::vector<const CellResult*> ga = cells_of(t, algo, "ga", mode), concat = cells_of(t, algo, "concat", mode);
+      if (ga.empty() && concat.empty()) continue;  // an algorithm the table does not have
+      auto at_seed = [&](const std::vector<const CellResult*>& cells) -> const CellResult* {
+        for (const CellResult* c : cells)
+          if (c->seed == seed) return c;
+        return nullptr;
+      };
+      const CellResult *g = at_seed(ga), *c = at_seed(concat);
+      if (!g || !c) {
+        complete = false;
+        break;
+      }
+      ga_sum += g->mt.accuracy + g->zsl.accuracy;
+      concat_sum += c->mt.accuracy + c->zsl.accuracy;
+      splits += 2;
+    }
+    if (!complete || splits == 0) continue;
+    ++compared;
+    above += ga_sum > concat_sum;
+    line += (line.empty() ? "" : ", ") + std::string("seed ") + std::to_string(seed) + " " + fixed(ga_sum / splits, 3) +
+            (ga_sum > concat_sum ? " > " : " <= ") + fixed(concat_sum / splits, 3);
+  }
+  if (compared == 0) return "";
+  return "- GA vs Concat, " + mode + ", seed by seed (mean of the mode's splits): " + line + "; GA above at " +
+         std::to_string(above) + " of " + std::to_string(compared) + (compared == 1 ? " seed\n" : " seeds\n");
+}
+
 }  // namespace
 
 std::string to_markdown(const TableResult& t) {
@@ -208,6 +245,7 @@ std::string to_markdown(const TableResult& t) {
     if (splits < 4) continue;  // one algorithm: its line says it
     md << "- GA vs Concat, " << mode << ", mean of its " << splits << " splits: " << fixed(ga_sum / splits, 3)
        << (ga_sum > concat_sum ? " > " : " <= ") << fixed(concat_sum / splits, 3) << "\n";
+    if (several_seeds(t)) md << ga_above_concat_by_seed(t, mode);
   }
   // A table's cells can come from several runs and machines (it takes finished cells as they are).
   std::map<std::string, int> ran;

@@ -95,6 +95,30 @@ TEST(TableSeedsTest, MarkdownShowsTheMeanAndSpreadOverSeeds) {
   // The checks compare the means: DAgger GA's 0.85 / 0.72 is below the paper's 0.94 / 0.85.
   EXPECT_NE(md.find("at least the paper's number: 0 of 4 cell splits (the mean over seeds)"), std::string::npos) << md;
 
+  // The "GA above Concat in each mode at every seed", seed by seed: only with both rows of
+  // each algorithm (here neither has its pair).
+  EXPECT_EQ(md.find("seed by seed"), std::string::npos) << md;
+  TableResult pairs = two_seed_table();
+  for (int k : {0, 1}) {
+    CellResult concat = pairs.cells[k];
+    concat.model = "concat";
+    concat.mt = score(k == 0 ? 85 : 95, 100, 0.8, 0.9);  // DAgger Concat: 0.85 at seed 1, 0.95 at seed 2
+    concat.zsl = pairs.cells[k].zsl;
+    concat.algo = "dagger";
+    pairs.cells.push_back(concat);
+    CellResult bc_ga = pairs.cells[k + 2];
+    bc_ga.model = "ga";
+    bc_ga.mt = score(k == 0 ? 70 : 50, 100, 0.6, 0.8);
+    pairs.cells.push_back(bc_ga);
+  }
+  const std::string by_seed = to_markdown(pairs);
+  // seed 1: GA (0.80 + 0.70 + 0.70 + 0.50) / 4 = 0.675 > Concat (0.85 + 0.70 + 0.60 + 0.50) / 4 = 0.6625;
+  // seed 2: GA (0.90 + 0.74 + 0.50 + 0.54) / 4 = 0.670 <= Concat (0.95 + 0.74 + 0.60 + 0.54) / 4 = 0.7075.
+  EXPECT_NE(by_seed.find("- GA vs Concat, easy, seed by seed (mean of the mode's splits): seed 1 0.675 > 0.662, "
+                         "seed 2 0.670 <= 0.708; GA above at 1 of 2 seeds\n"),
+            std::string::npos)
+      << by_seed;
+
   // A cell with fewer seeds finished says how many; with one, no spread.
   TableResult t = two_seed_table();
   t.cells.pop_back();
