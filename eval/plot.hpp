@@ -18,7 +18,7 @@ struct Series {
   int marker = -1;
   // A band around y, shaded in the series' colour (e.g. the range over seeds): as long as y,
   // or empty for none.
-  std::vector<double> low, high;
+  std::vector<double> low{}, high{};
 };
 
 struct PlotOptions {
