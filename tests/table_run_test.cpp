@@ -120,19 +120,18 @@ TEST(TableRecordsTest, TheFullTablesRecordedCellsAreFoundWithMoreSeeds) {
 TEST(TableRunTest, EachCellRunsOncePerSeed) {
   const fs::path dir = make_scratch_folder("table_seeds");
   nlohmann::json preset = kTinyPreset;
-  preset["algos"] = {"bc"};
   preset["models"] = {"ga"};
-  preset["rounds"] = 1;
+  preset["rounds"] = 1;  // DAgger's one round is BC's: copied when BC's cell has finished
   preset["seeds"] = {4, 9};
   std::ofstream(dir / "tiny.json") << preset.dump();
   const fs::path out = dir / "results";
   const std::string jobs_cmd = table_command(dir, out, "--threads 1 --jobs 2");
   auto [code, printed, err] = run_command(dir, "seeds", jobs_cmd);
   ASSERT_EQ(code, 0) << err;
-  EXPECT_NE(err.find("0 cells finished earlier, 2 to run"), std::string::npos) << err;
+  EXPECT_NE(err.find("0 cells finished earlier, 4 to run"), std::string::npos) << err;
   EXPECT_NE(err.find("bc-ga-easy-s9: started (process "), std::string::npos) << err;
-  EXPECT_NE(err.find("cell 1/2 BC GA easy seed 4: "), std::string::npos) << err;
-  EXPECT_NE(err.find("cell 2/2 BC GA easy seed 9: "), std::string::npos) << err;
+  EXPECT_NE(err.find("cell 1/4 BC GA easy seed 4: "), std::string::npos) << err;
+  EXPECT_NE(err.find("cell 3/4 BC GA easy seed 9: "), std::string::npos) << err;
   std::map<uint64_t, nlohmann::json> by_seed;
   for (const char* cell : {"bc-ga-easy", "bc-ga-easy-s9"}) {
     const nlohmann::json record = nlohmann::json::parse(std::ifstream(out / "cells" / cell / "result.json"));
@@ -160,30 +159,39 @@ TEST(TableRunTest, EachCellRunsOncePerSeed) {
   EXPECT_NE(shard_names("bc-ga-easy"), shard_names("bc-ga-easy-s9"));
   const nlohmann::json j = nlohmann::json::parse(std::ifstream(out / "accuracy.json"));
   EXPECT_EQ(j["seeds"], nlohmann::json({4, 9}));
-  ASSERT_EQ(j["cells"].size(), 2u);
-  ASSERT_EQ(j["aggregate"].size(), 1u);
+  ASSERT_EQ(j["cells"].size(), 4u);
+  ASSERT_EQ(j["aggregate"].size(), 2u);
+  EXPECT_EQ(j["aggregate"][0]["algo"], "bc");
   EXPECT_EQ(j["aggregate"][0]["mt"]["seeds"], 2);
   EXPECT_NEAR(j["aggregate"][0]["mt"]["mean"].get<double>(),
-              (j["cells"][0]["mt"]["accuracy"].get<double>() + j["cells"][1]["mt"]["accuracy"].get<double>()) / 2,
+              (j["cells"][0]["mt"]["accuracy"].get<double>() + j["cells"][2]["mt"]["accuracy"].get<double>()) / 2,
               1e-12);
   EXPECT_NE(printed.find("Each cell ran once per seed (4, 9)"), std::string::npos) << printed;
   auto [again_code, again, again_err] = run_command(dir, "again", jobs_cmd);
   ASSERT_EQ(again_code, 0) << again_err;
-  EXPECT_NE(again_err.find("2 cells finished earlier, 0 to run"), std::string::npos) << again_err;
+  EXPECT_NE(again_err.find("4 cells finished earlier, 0 to run"), std::string::npos) << again_err;
 
-  // --cell with a seed: only that seed's cell trains, in a fresh folder.
+  // --cell with a seed: only that seed's cells train, in a fresh folder, the DAgger cell taking
+  // its round 1 from the BC cell of its own seed.
   const fs::path only = dir / "only";
-  auto [only_code, only_printed, only_err] = run_command(dir, "only", table_command(dir, only, "--threads 1 --cell bc-ga-easy-s9"));
+  auto [only_code, only_printed, only_err] =
+      run_command(dir, "only", table_command(dir, only, "--threads 1 --cell bc-ga-easy-s9 --cell dagger-ga-easy-s9"));
   ASSERT_EQ(only_code, 0) << only_err;
   EXPECT_TRUE(fs::exists(only / "cells" / "bc-ga-easy-s9" / "result.json"));
+  EXPECT_TRUE(fs::exists(only / "cells" / "dagger-ga-easy-s9" / "result.json"));
   EXPECT_FALSE(fs::exists(only / "cells" / "bc-ga-easy")) << "the other seed's cell did not run";
+  EXPECT_FALSE(fs::exists(only / "cells" / "dagger-ga-easy"));
   EXPECT_NE(only_err.find("BC GA easy seed 4: not finished, left out (not a --cell)"), std::string::npos) << only_err;
+  EXPECT_NE(only_err.find("the same as BC's round 1, copied from " + (only / "cells" / "bc-ga-easy-s9").string()),
+            std::string::npos)
+      << only_err;
   EXPECT_EQ(nlohmann::json::parse(std::ifstream(only / "cells" / "bc-ga-easy-s9" / "result.json"))["cell"]["mt"],
             by_seed[9]["cell"]["mt"])
       << "the same cell as in the run of both seeds";
   auto [bad_code, bad_out, bad_err] = run_command(dir, "bad", table_command(dir, only, "--cell bc-ga-easy-s5"));
   EXPECT_NE(bad_code, 0);
-  EXPECT_NE(bad_err.find("raygate: error: no cell bc-ga-easy-s5 in preset 'tiny' (its cells: bc-ga-easy, bc-ga-easy-s9)"),
+  EXPECT_NE(bad_err.find("raygate: error: no cell bc-ga-easy-s5 in preset 'tiny' (its cells: bc-ga-easy, dagger-ga-easy, bc-ga-easy-s9, "
+                           "dagger-ga-easy-s9)"),
             std::string::npos)
       << bad_err;
   fs::remove_all(dir);
