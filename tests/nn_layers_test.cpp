@@ -18,6 +18,7 @@
 #include "train/nn/gated_attention.hpp"
 #include "train/nn/gru.hpp"
 #include "train/nn/linear.hpp"
+#include "train/nn/lstm.hpp"
 #include "train/nn/relu.hpp"
 #include "train/nn/sigmoid.hpp"
 #include "train/nn/softmax.hpp"
@@ -442,6 +443,125 @@ TEST(NnLayers, GRUNamesFollowPyTorch) {
   EXPECT_EQ(gru.weight_ih.shape, (std::vector<int>{768, 32}));
   EXPECT_EQ(gru.weight_hh.shape, (std::vector<int>{768, 256}));
   EXPECT_EQ(gru.bias_hh.name, "gru.bias_hh_l0");
+}
+
+// The LSTM cell over `steps` steps of a batch, backprop through time with the test carrying
+// dL/dh and dL/dc from each step to the one before as the recurrent network does. The output
+// is every step's h and c, so both carry a gradient from every step. With `initial`, h0 and
+// c0 are inputs too (their gradients are what the first step carries back); without, the
+// cell starts from its zero state (null h, c).
+void check_lstm(int steps, int batch, bool initial) {
+  const int In = 3, H = 4;
+  Random rng(24);
+  const double bound = 1 / std::sqrt(double(H));
+  Arrays inputs{random_vector(steps * batch * In, rng, -2, 2), random_vector(4 * H * In, rng, -bound, bound),
+                random_vector(4 * H * H, rng, -bound, bound), random_vector(4 * H, rng, -bound, bound),
+                random_vector(4 * H, rng, -bound, bound)};
+  if (initial) {
+    inputs.push_back(random_vector(batch * H, rng));
+    inputs.push_back(random_vector(batch * H, rng));
+  }
+  // PyTorch's nn.LSTMCell equations, written out independently.
+  auto reference = [=](const auto& in) {
+    using S = typename std::decay_t<decltype(in)>::value_type::value_type;
+    using std::tanh;
+    const auto &x = in[0], &wih = in[1], &whh = in[2], &bih = in[3], &bhh = in[4];
+    std::vector<S> h(batch * H, S(0)), c(batch * H, S(0)), out;
+    if (initial) h = in[5], c = in[6];
+    for (int t = 0; t < steps; ++t) {
+      std::vector<S> hn(batch * H), cn(batch * H);
+      for (int b = 0; b < batch; ++b)
+        for (int j = 0; j < H; ++j) {
+          S a[4];
+          for (int q = 0; q < 4; ++q) {
+            const int g = q * H + j;
+            a[q] = bih[g] + bhh[g];
+            for (int i = 0; i < In; ++i) a[q] += wih[g * In + i] * x[(t * batch + b) * In + i];
+            for (int k = 0; k < H; ++k) a[q] += whh[g * H + k] * h[b * H + k];
+          }
+          const S ig = sigmoid_ref(a[0]), fg = sigmoid_ref(a[1]), gg = tanh(a[2]), og = sigmoid_ref(a[3]);
+          cn[b * H + j] = fg * c[b * H + j] + ig * gg;
+          hn[b * H + j] = og * tanh(cn[b * H + j]);
+        }
+      h = hn, c = cn;
+      out.insert(out.end(), h.begin(), h.end());
+      out.insert(out.end(), c.begin(), c.end());
+    }
+    return out;  // per step: h [B, H], then c [B, H]
+  };
+  LayerRun run = [=](const Arrays& in, const std::vector<double>& dout, Arrays& grads) {
+    LSTMCell<double> cell("lstm", In, H);
+    cell.weight_ih.value = in[1], cell.weight_hh.value = in[2], cell.bias_ih.value = in[3], cell.bias_hh.value = in[4];
+    cell.weight_ih.grad = grads[1], cell.weight_hh.grad = grads[2], cell.bias_ih.grad = grads[3], cell.bias_hh.grad = grads[4];
+    const size_t BH = static_cast<size_t>(batch) * H;
+    std::vector<double> hs(steps * BH), cs(steps * BH), cache(steps * cell.cache_size(batch)), out;
+    auto h_before = [&](int t) { return t ? hs.data() + (t - 1) * BH : initial ? in[5].data() : nullptr; };
+    auto c_before = [&](int t) { return t ? cs.data() + (t - 1) * BH : initial ? in[6].data() : nullptr; };
+    for (int t = 0; t < steps; ++t) {
+      cell.forward(in[0].data() + t * batch * In, h_before(t), c_before(t), hs.data() + t * BH, cs.data() + t * BH,
+                   cache.data() + t * cell.cache_size(batch), batch);
+      out.insert(out.end(), hs.begin() + t * BH, hs.begin() + (t + 1) * BH);
+      out.insert(out.end(), cs.begin() + t * BH, cs.begin() + (t + 1) * BH);
+    }
+    std::vector<double> carry_h(BH, 0.0), carry_c(BH, 0.0);  // from step t + 1 (none after the last)
+    for (int t = steps - 1; t >= 0; --t) {
+      std::vector<double> dh(BH), dc(BH);
+      for (size_t e = 0; e < BH; ++e) {
+        dh[e] = dout[2 * t * BH + e] + carry_h[e];
+        dc[e] = dout[(2 * t + 1) * BH + e] + carry_c[e];
+      }
+      std::fill(carry_h.begin(), carry_h.end(), 0.0);
+      std::fill(carry_c.begin(), carry_c.end(), 0.0);
+      double* to_h = t ? carry_h.data() : initial ? grads[5].data() : nullptr;
+      double* to_c = t ? carry_c.data() : initial ? grads[6].data() : nullptr;
+      cell.backward(in[0].data() + t * batch * In, h_before(t), c_before(t), cache.data() + t * cell.cache_size(batch),
+                    dh.data(), dc.data(), grads[0].data() + t * batch * In, to_h, to_c, batch);
+    }
+    grads[1] = cell.weight_ih.grad, grads[2] = cell.weight_hh.grad, grads[3] = cell.bias_ih.grad, grads[4] = cell.bias_hh.grad;
+    return out;
+  };
+  check_layer("lstm", inputs, reference, run);
+}
+
+TEST(NnLayers, LSTMCellOneStepFromTheZeroState) { check_lstm(1, 2, false); }
+TEST(NnLayers, LSTMCellOneStepFromAGivenState) { check_lstm(1, 3, true); }
+TEST(NnLayers, LSTMCellBackpropThroughThreeSteps) { check_lstm(3, 2, true); }
+TEST(NnLayers, LSTMCellBackpropThroughTwoStepsFromZero) { check_lstm(2, 3, false); }
+
+TEST(NnLayers, LSTMCellNamesFollowPyTorch) {
+  LSTMCell<float> cell("lstm", 256, 256);
+  EXPECT_EQ(cell.weight_ih.name, "lstm.weight_ih");
+  EXPECT_EQ(cell.weight_ih.shape, (std::vector<int>{1024, 256}));
+  EXPECT_EQ(cell.weight_hh.name, "lstm.weight_hh");
+  EXPECT_EQ(cell.weight_hh.shape, (std::vector<int>{1024, 256}));
+  EXPECT_EQ(cell.bias_ih.name, "lstm.bias_ih");
+  EXPECT_EQ(cell.bias_hh.shape, (std::vector<int>{1024}));
+}
+
+// The recurrent network's time embedding at its own shape (31 steps x 32): rows picked by the
+// step index, a step used twice accumulates twice, the last index (30) is the table's last row.
+TEST(NnLayers, TimeEmbedding) {
+  const int V = 31, D = 32;
+  const std::vector<int> steps{0, 1, 2, 0, 1, 30, 29, 2};
+  Random rng(25);
+  Arrays inputs{random_vector(V * D, rng)};
+  auto reference = [=](const auto& in) {
+    using S = typename std::decay_t<decltype(in)>::value_type::value_type;
+    std::vector<S> y;
+    for (int t : steps)
+      for (int d = 0; d < D; ++d) y.push_back(in[0][t * D + d]);
+    return y;
+  };
+  LayerRun run = [=](const Arrays& in, const std::vector<double>& dout, Arrays& grads) {
+    Embedding<double> e("time_emb_layer", V, D);
+    e.weight.value = in[0], e.weight.grad = grads[0];
+    std::vector<double> y(steps.size() * D);
+    e.forward(steps.data(), static_cast<int>(steps.size()), y.data());
+    e.backward(steps.data(), static_cast<int>(steps.size()), dout.data());
+    grads[0] = e.weight.grad;
+    return y;
+  };
+  check_layer("time embedding", inputs, reference, run);
 }
 
 // The float instantiation (what trains) agrees with the double one on the same numbers.
