@@ -17,43 +17,10 @@
 #include "train/nn/threads.hpp"
 #include "tests/requirement.hpp"
 #include "tests/scratch_test.hpp"
+#include "tests/tensor_file.hpp"
 
 namespace raygate::train {
 namespace {
-
-struct Tensor {
-  std::vector<uint32_t> dims;
-  std::vector<float> data;
-};
-using Tensors = std::map<std::string, Tensor>;
-
-void write_tensor(std::ofstream& f, const std::string& name, const std::vector<uint32_t>& dims, const float* data) {
-  const uint32_t n = static_cast<uint32_t>(name.size()), nd = static_cast<uint32_t>(dims.size());
-  size_t count = 1;
-  for (uint32_t d : dims) count *= d;
-  f.write(reinterpret_cast<const char*>(&n), 4).write(name.data(), n).write(reinterpret_cast<const char*>(&nd), 4);
-  f.write(reinterpret_cast<const char*>(dims.data()), 4 * nd).write(reinterpret_cast<const char*>(data), 4 * count);
-}
-
-Tensors read_tensors(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  Tensors out;
-  uint32_t n;
-  while (f.read(reinterpret_cast<char*>(&n), 4)) {
-    std::string name(n, '\0');
-    uint32_t nd;
-    f.read(name.data(), n).read(reinterpret_cast<char*>(&nd), 4);
-    Tensor t;
-    t.dims.resize(nd);
-    f.read(reinterpret_cast<char*>(t.dims.data()), 4 * nd);
-    size_t count = 1;
-    for (uint32_t d : t.dims) count *= d;
-    t.data.resize(count);
-    f.read(reinterpret_cast<char*>(t.data.data()), 4 * count);
-    out[name] = std::move(t);
-  }
-  return out;
-}
 
 void compare_with_torch(ModelKind kind) {
   RAYGATE_REQUIRE(python_can_import("torch"), "no PyTorch for /usr/bin/python3 (Debian's python3-torch)");
