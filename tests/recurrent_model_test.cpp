@@ -238,6 +238,29 @@ TEST(RecurrentModel, BackwardAccumulates) {
       ASSERT_NEAR(params[k]->grad[i], 2 * once[k][i], 1e-12 + 1e-9 * std::fabs(once[k][i])) << params[k]->name;
 }
 
+// As the feed-forward networks: training is bitwise reproducible for a thread count, however
+// the buffers happen to be aligned.
+TEST(RecurrentModel, TrainingIsBitwiseDeterministicForAThreadCount) {
+  nn::set_threads(2);
+  const RecurrentConfig c = small_config();
+  const auto frames = random_frames<float>(c, 9, 8);
+  std::vector<std::vector<float>> finals;
+  for (int run = 0; run < 2; ++run) {
+    std::vector<char> shift(run * 40 + 8);  // moves later allocations
+    RecurrentModel m(c, 10);
+    RMSProp<float> opt(m.parameters(), RMSPropOptions{});
+    for (int step = 0; step < 4; ++step) {
+      m.zero_grad();
+      m.forward(frames.data(), kInstructions, kLengths);
+      m.backward(kActions.data(), LossKind::huber);
+      opt.step();
+    }
+    for (auto* p : m.parameters()) finals.push_back(p->value);
+  }
+  const size_t n = finals.size() / 2;
+  for (size_t k = 0; k < n; ++k) EXPECT_EQ(finals[k], finals[n + k]) << "parameter " << k;
+}
+
 TEST(RecurrentModel, RejectsBadInput) {
   RecurrentModel net(small_config(), 1);
   const auto frames = random_frames<float>(net.config(), 32, 1);
