@@ -90,11 +90,11 @@ RecurrentNetwork<T>::RecurrentNetwork(const RecurrentConfig& config, uint64_t se
 // linear, lstm, (critic_linear), actor_linear: its state_dict order.
 template <class T>
 std::vector<nn::Parameter<T>*> RecurrentNetwork<T>::parameters() {
-  return {&conv1_.weight,     &conv1_.bias,    &conv2_.weight,    &conv2_.bias,     &conv3_.weight,
-          &conv3_.bias,       &embedding_.weight, &gru_.weight_ih, &gru_.weight_hh, &gru_.bias_ih,
-          &gru_.bias_hh,      &attention_.weight, &attention_.bias, &time_emb_.weight, &linear_.weight,
-          &linear_.bias,      &lstm_.weight_ih, &lstm_.weight_hh, &lstm_.bias_ih,   &lstm_.bias_hh,
-          &actor_.weight,     &actor_.bias};
+  return {&conv1_.weight,   &conv1_.bias,       &conv2_.weight,   &conv2_.bias,     &conv3_.weight,
+          &conv3_.bias,     &embedding_.weight, &gru_.weight_ih,  &gru_.weight_hh,  &gru_.bias_ih,
+          &gru_.bias_hh,    &attention_.weight, &attention_.bias, &time_emb_.weight, &linear_.weight,
+          &linear_.bias,    &lstm_.weight_ih,   &lstm_.weight_hh, &lstm_.bias_ih,   &lstm_.bias_hh,
+          &actor_.weight,   &actor_.bias};
 }
 
 template <class T>
