@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
-#include <iostream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -146,39 +145,6 @@ std::string to_text(const RecurrentBenchReport& r) {
                 train::nn::gemm_backend_name(train::nn::gemm_backend()), o.steps, 1e3 * r.ga_seconds,
                 1e3 * r.ga_cpu_seconds, 1e3 * r.recurrent_seconds, 1e3 * r.recurrent_cpu_seconds, r.ratio, r.cpu_ratio);
   return buf;
-}
-
-int recurrent_bench_main(int argc, char** argv) {
-  RecurrentBenchOptions o;
-  bool json = false;
-  try {
-    for (int i = 1; i < argc; ++i) {
-      const std::string flag = argv[i];
-      if (flag == "--json") {
-        json = true;
-        continue;
-      }
-      int* target = flag == "--batch"     ? &o.batch
-                    : flag == "--episodes" ? &o.episodes
-                    : flag == "--steps"    ? &o.steps
-                    : flag == "--warmup"   ? &o.warmup
-                    : flag == "--threads"  ? &o.threads
-                    : flag == "--height"   ? &o.height
-                    : flag == "--width"    ? &o.width
-                                           : nullptr;
-      if (!target)
-        throw std::runtime_error("unknown option " + flag +
-                                 " (--batch --episodes --steps --warmup --threads --height --width --json)");
-      if (++i == argc) throw std::runtime_error(flag + " needs a value");
-      *target = std::stoi(argv[i]);
-    }
-    const RecurrentBenchReport r = bench_recurrent(o);
-    std::cout << (json ? to_json(r) + "\n" : to_text(r));
-  } catch (const std::exception& e) {
-    std::cerr << "recurrent_bench: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
 }
 
 }  // namespace raygate::bench

@@ -4,7 +4,7 @@
 // frames per step for GA, `episodes` episodes of batch / episodes steps for the recurrent
 // one (one sample = one step). The two alternate step by step, so a machine that other work
 // slows down slows both alike; wall and process CPU time are both kept.
-// Not wired into `raygate bench` yet: the `recurrent_bench` program runs it.
+// `raygate bench recurrent` runs it.
 #include <string>
 
 namespace raygate::bench {
@@ -31,9 +31,5 @@ struct RecurrentBenchReport {
 RecurrentBenchReport bench_recurrent(const RecurrentBenchOptions& options);
 std::string to_json(const RecurrentBenchReport& report);
 std::string to_text(const RecurrentBenchReport& report);
-
-// The `recurrent_bench` program: [--batch B] [--episodes E] [--steps N] [--warmup N]
-// [--threads N] [--height H --width W] [--json].
-int recurrent_bench_main(int argc, char** argv);
 
 }  // namespace raygate::bench

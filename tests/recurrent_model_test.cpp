@@ -119,8 +119,9 @@ void check_gradient(LossKind loss) {
   for (auto* p : net.parameters()) {
     // The time embedding's rows past the longest episode (5 steps) get no gradient.
     const size_t used = p->name == "time_emb_layer.weight" ? 5 * c.time_embedding : p->size();
-    if (used < p->size())
-      for (size_t i = used; i < p->size(); ++i) ASSERT_EQ(p->grad[i], 0.0) << p->name << "[" << i << "]";
+    for (size_t i = used; i < p->size(); ++i) {
+      ASSERT_EQ(p->grad[i], 0.0) << p->name << "[" << i << "]";
+    }
     const int samples = static_cast<int>(std::min<size_t>(used, 8));
     for (int s = 0; s < samples; ++s) {
       const size_t i = used <= 8 ? s : pick.below(used);

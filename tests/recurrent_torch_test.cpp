@@ -19,6 +19,7 @@
 #include "tests/requirement.hpp"
 #include "tests/scratch_test.hpp"
 #include "tests/tensor_file.hpp"
+#include "tests/torch_step_check.hpp"
 
 namespace raygate::train {
 namespace {
@@ -74,33 +75,7 @@ TEST(RecurrentTorch, EpisodesAndOneRMSPropStepMatchPyTorch) {
   const double loss = model.backward(actions.data(), LossKind::cross_entropy);
   EXPECT_NEAR(loss, torch.at("loss").data[0], 1e-6);
 
-  for (auto* p : model.parameters()) {
-    SCOPED_TRACE(p->name);
-    const auto& g = torch.at("grad." + p->name).data;
-    ASSERT_EQ(g.size(), p->size());
-    float scale = 0;
-    for (float v : g) scale = std::max(scale, std::fabs(v));
-    ASSERT_GT(scale, 0);  // every tensor is reached (the time embedding through rows 0..5)
-    for (size_t i = 0; i < g.size(); ++i) ASSERT_NEAR(p->grad[i], g[i], 1e-6f + 2e-4f * scale) << i;
-  }
-  std::map<std::string, std::vector<float>> grads;
-  for (auto* p : model.parameters()) grads[p->name] = p->grad;
-  optimiser.step();
-  // RMSprop's first step is about lr / sqrt(1 - alpha) * sign(g): exact wherever the gradient's
-  // sign is certain; where it is rounding noise only the step's size is bounded.
-  for (auto* p : model.parameters()) {
-    SCOPED_TRACE(p->name);
-    const auto& w = torch.at("step." + p->name).data;
-    const auto& g = torch.at("grad." + p->name).data;
-    float scale = 0;
-    for (float v : g) scale = std::max(scale, std::fabs(v));
-    for (size_t i = 0; i < w.size(); ++i) {
-      if (std::fabs(g[i]) > 1e-2f * scale && std::fabs(grads[p->name][i] - g[i]) < 1e-3f * std::fabs(g[i]))
-        ASSERT_NEAR(p->value[i], w[i], 1e-6f) << i;
-      else
-        ASSERT_NEAR(p->value[i], w[i], 2.1f * lr * 10) << i;
-    }
-  }
+  expect_torch_gradients_and_step(model, optimiser, torch, lr);
 }
 
 }  // namespace
