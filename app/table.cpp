@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,7 @@ struct TableFlags {
   std::string config, out;
   int threads = 0, jobs = 1;
   std::vector<std::string> cells;
+  int cell_index = -1;
   bool quiet = false, finished_only = false;
 };
 
@@ -48,11 +50,19 @@ void add_table(CLI::App& root) {
                                "at the preset's \"seed\" (e.g. dagger-ga-hard), ALGO-MODEL-MODE-sSEED at another of "
                                "its \"seeds\" (e.g. dagger-ga-hard-s2); the others are left out unless finished "
                                "earlier");
+  auto* index = cmd->add_option("--cell-index", f->cell_index,
+                                "Train only the preset's K-th cell (0-based, in the table's order: "
+                                "seed by seed, mode by mode, BC before DAgger, Concat before GA): one cell per task of "
+                                "a Slurm job array on a shared --out, --cell-index $SLURM_ARRAY_TASK_ID; then "
+                                "--finished-only writes the whole table")
+                   ->check(CLI::NonNegativeNumber)
+                   ->excludes(cell);
   cmd->add_flag("--finished-only", f->finished_only,
                 "Train nothing: write the table of the cells finished earlier in OUT; the others are left out "
                 "('-' in a row that has other cells)")
       ->excludes(jobs)
-      ->excludes(cell);
+      ->excludes(cell)
+      ->excludes(index);
   cmd->add_flag("--quiet", f->quiet, "No progress on stderr");
   cmd->callback([f] {
     eval::TableRunOptions o;
@@ -63,11 +73,20 @@ void add_table(CLI::App& root) {
     o.progress = !f->quiet;
     o.finished_only = f->finished_only;
     o.only_cells = f->cells;
+    if (f->cell_index >= 0) {
+      const std::vector<std::string> names = eval::cell_names(o.config);
+      if (static_cast<size_t>(f->cell_index) >= names.size())
+        throw std::invalid_argument("--cell-index " + std::to_string(f->cell_index) + " is past the preset's " +
+                                    std::to_string(names.size()) + " cells (0.." + std::to_string(names.size() - 1) +
+                                    ")");
+      o.only_cells = {names[static_cast<size_t>(f->cell_index)]};
+    }
     o.command = "raygate table --config " + f->config + " --out " + f->out +
                 (f->threads ? " --threads " + std::to_string(f->threads) : std::string()) +
                 (f->jobs > 1 ? " --jobs " + std::to_string(f->jobs) : std::string()) +
                 (f->finished_only ? " --finished-only" : "");
     for (const std::string& c : f->cells) o.command += " --cell " + c;
+    if (f->cell_index >= 0) o.command += " --cell-index " + std::to_string(f->cell_index);
     eval::TableResult t;
     if (f->jobs > 1) {
       eval::TableJobsOptions j;

@@ -417,5 +417,23 @@ TEST(TableRunTest, CellTrainsOnlyTheNamedCell) {
   fs::remove_all(dir);
 }
 
+// --cell-index K (a Slurm array task's index) trains the preset's K-th cell alone.
+TEST(TableRunTest, CellIndexTrainsThePresetsKthCell) {
+  const fs::path dir = tiny_folder("table_cell_index");
+  const fs::path out = dir / "results";
+  const std::vector<std::string> names = cell_names(ExperimentConfig::load((dir / "tiny.json").string()));
+  ASSERT_GE(names.size(), 2u);
+  auto [code, printed, err] = run_command(dir, "index", table_command(dir, out, "--threads 1 --cell-index 1"));
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_TRUE(fs::exists(out / "cells" / names[1] / "result.json")) << names[1];
+  EXPECT_FALSE(fs::exists(out / "cells" / names[0])) << names[0];
+  const std::string past = std::to_string(names.size());
+  auto [bad_code, bad_printed, bad_err] = run_command(dir, "bad", table_command(dir, out, "--cell-index " + past));
+  EXPECT_NE(bad_code, 0);
+  EXPECT_NE(bad_err.find("--cell-index " + past + " is past the preset's " + past + " cells"), std::string::npos)
+      << bad_err;
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace raygate::eval
