@@ -152,5 +152,26 @@ TEST_F(MpiTrain, ARankWhoseWeightsDriftStopsTheJobNamingIt) {
   EXPECT_EQ(train::load_checkpoint_header(path("drift.h5")).epoch, 0);
 }
 
+// `raygate bench scale` runs each job both ways and reports what it measured (the figures
+// themselves are for an idle machine, not for a test).
+TEST(MpiBenchScale, ReportsBothRunsOfEachJob) {
+  const ScratchDir scratch("mpi-bench-scale");
+  const std::string out = scratch / "bench.json";
+  const Finished r = run("sh -c '" + std::string(RAYGATE_BINARY) +
+                             " bench scale --generate-episodes 4 --train-episodes 4 --batch 8 --json > " + out + "'",
+                         out + ".err", 300);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(read_text(out));
+  EXPECT_GT(j["generate"]["frames"].get<int>(), 0);
+  EXPECT_EQ(j["generate"]["mpi"]["ranks"], 2);
+  EXPECT_EQ(j["generate"]["one_process"]["threads"], 2);
+  EXPECT_GT(j["train"]["states"].get<int>(), 0);
+  EXPECT_GT(j["train"]["steps"].get<int>(), 0);
+  for (const char* job : {"generate", "train"})
+    for (const char* way : {"one_process", "mpi"}) EXPECT_GT(j[job][way]["rate"].get<double>(), 0) << job << way;
+  EXPECT_GT(j["train"]["mpi"]["allreduce_seconds"].get<double>(), 0);
+  EXPECT_EQ(j["train"]["one_process"]["allreduce_seconds"].get<double>(), 0);
+}
+
 }  // namespace
 }  // namespace raygate
