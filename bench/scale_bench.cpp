@@ -74,6 +74,7 @@ ScaleBenchResult run_scale_bench(const ScaleBenchOptions& o) {
   if (o.batch < o.ranks) throw std::invalid_argument("--batch must be at least --ranks");
   ScaleBenchResult r;
   r.ranks = o.ranks;
+  r.episodes = o.generate_episodes;
   Scratch scratch;
   const std::string bin = o.binary;
   const fs::path err = scratch.path / "stderr.txt";
@@ -126,7 +127,7 @@ ScaleBenchResult run_scale_bench(const ScaleBenchOptions& o) {
 
 nlohmann::json ScaleBenchResult::to_json() const {
   return {{"ranks", ranks},
-          {"generate", {{"frames", frames}, {"one_process", bench::to_json(generate_one)},
+          {"generate", {{"episodes", episodes}, {"frames", frames}, {"one_process", bench::to_json(generate_one)},
                         {"mpi", bench::to_json(generate_many)}, {"efficiency", generate_efficiency}}},
           {"train", {{"states", train_states}, {"steps", steps}, {"one_process", bench::to_json(train_one)},
                      {"mpi", bench::to_json(train_many)}, {"efficiency", train_efficiency},

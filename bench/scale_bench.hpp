@@ -28,7 +28,7 @@ struct ScaleRun {
 
 struct ScaleBenchResult {
   int ranks = 2;
-  uint64_t frames = 0, train_states = 0, steps = 0;
+  uint64_t episodes = 0, frames = 0, train_states = 0, steps = 0;  // generated episodes and frames
   ScaleRun generate_one, generate_many, train_one, train_many;
   double generate_efficiency = 0, train_efficiency = 0;  // many / one
   double allreduce_ms_per_step = 0, allreduce_share = 0;  // of the many-rank epoch
