@@ -80,7 +80,8 @@ void add_train(CLI::App& root) {
       for (const auto& e : r.epochs)
         epochs.push_back({{"epoch", e.epoch}, {"train_loss", num(e.train_loss)}, {"val_loss", num(e.val_loss)},
                           {"val_accuracy", num(e.val_accuracy)}, {"seconds", e.seconds},
-                          {"samples_per_second", e.samples_per_second}, {"allreduce_seconds", e.allreduce_seconds}});
+                          {"samples_per_second", e.samples_per_second}, {"allreduce_seconds", e.allreduce_seconds},
+                          {"wait_seconds", e.wait_seconds}});
       std::printf("%s\n", nlohmann::json({{"checkpoint", r.checkpoint}, {"epochs_done", r.epochs_done}, {"ranks", r.ranks},
                                           {"train_states", r.train_states}, {"validation_states", r.validation_states},
                                           {"repeats_dropped", r.repeats_dropped},

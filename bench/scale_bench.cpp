@@ -64,7 +64,7 @@ uint64_t frames_in(const fs::path& dir) {
 
 json to_json(const ScaleRun& r) {
   return {{"ranks", r.ranks}, {"threads", r.threads}, {"seconds", r.seconds}, {"rate", r.rate},
-          {"allreduce_seconds", r.allreduce_seconds}};
+          {"allreduce_seconds", r.allreduce_seconds}, {"wait_seconds", r.wait_seconds}};
 }
 
 }  // namespace
@@ -110,6 +110,7 @@ ScaleBenchResult run_scale_bench(const ScaleBenchOptions& o) {
     run_result.seconds = epoch.at("seconds").get<double>();
     run_result.rate = epoch.at("samples_per_second").get<double>();
     run_result.allreduce_seconds = epoch.value("allreduce_seconds", 0.0);
+    run_result.wait_seconds = epoch.value("wait_seconds", 0.0);
     r.train_states = j.at("train_states").get<uint64_t>();
     return run_result;
   };
@@ -122,6 +123,8 @@ ScaleBenchResult run_scale_bench(const ScaleBenchOptions& o) {
   r.train_efficiency = r.train_many.rate / r.train_one.rate;
   r.allreduce_ms_per_step = 1e3 * r.train_many.allreduce_seconds / static_cast<double>(r.steps);
   r.allreduce_share = r.train_many.allreduce_seconds / r.train_many.seconds;
+  r.wait_ms_per_step = 1e3 * r.train_many.wait_seconds / static_cast<double>(r.steps);
+  r.wait_share = r.train_many.wait_seconds / r.train_many.seconds;
   return r;
 }
 
@@ -131,7 +134,8 @@ nlohmann::json ScaleBenchResult::to_json() const {
                         {"mpi", bench::to_json(generate_many)}, {"efficiency", generate_efficiency}}},
           {"train", {{"states", train_states}, {"steps", steps}, {"one_process", bench::to_json(train_one)},
                      {"mpi", bench::to_json(train_many)}, {"efficiency", train_efficiency},
-                     {"allreduce_ms_per_step", allreduce_ms_per_step}, {"allreduce_share", allreduce_share}}}};
+                     {"allreduce_ms_per_step", allreduce_ms_per_step}, {"allreduce_share", allreduce_share},
+                     {"wait_ms_per_step", wait_ms_per_step}, {"wait_share", wait_share}}}};
 }
 
 std::string ScaleBenchResult::to_text() const {
@@ -141,11 +145,12 @@ std::string ScaleBenchResult::to_text() const {
                 "%8.1f frames/s   efficiency %.3f\n"
                 "training (1 epoch, %llu states): 1 process x %d threads %8.1f states/s   %d ranks x 1 thread "
                 "%8.1f states/s   efficiency %.3f\n"
-                "allreduce: %.1f ms per step (%llu steps), %.1f%% of the %d-rank epoch\n",
+                "allreduce: %.1f ms per step (%llu steps), %.1f%% of the %d-rank epoch; waiting for the slower "
+                "rank before it %.1f ms per step, %.1f%%\n",
                 static_cast<unsigned long long>(frames), ranks, generate_one.rate, ranks, generate_many.rate,
                 generate_efficiency, static_cast<unsigned long long>(train_states), ranks, train_one.rate, ranks,
                 train_many.rate, train_efficiency, allreduce_ms_per_step, static_cast<unsigned long long>(steps),
-                100 * allreduce_share, ranks);
+                100 * allreduce_share, ranks, wait_ms_per_step, 100 * wait_share);
   return buf;
 }
 

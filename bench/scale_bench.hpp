@@ -14,7 +14,7 @@ namespace raygate::bench {
 struct ScaleBenchOptions {
   std::string binary;                 // the raygate binary the runs use
   int ranks = 2;                      // MPI processes, against one process of as many threads
-  uint64_t generate_episodes = 500;   // hard episodes, full-size frames
+  uint64_t generate_episodes = 3000;  // hard episodes, full-size frames (about 10 s: process start is small beside it)
   uint64_t train_episodes = 100;      // easy episodes trained on for one epoch
   int batch = 32;                     // the global batch
 };
@@ -23,7 +23,8 @@ struct ScaleBenchOptions {
 struct ScaleRun {
   int ranks = 1, threads = 1;
   double seconds = 0, rate = 0;  // frames/s (generation) or training states/s
-  double allreduce_seconds = 0;  // training under MPI
+  double allreduce_seconds = 0;  // training under MPI: summing the gradients
+  double wait_seconds = 0;       // training under MPI: waiting for the slowest rank before each sum
 };
 
 struct ScaleBenchResult {
@@ -32,6 +33,7 @@ struct ScaleBenchResult {
   ScaleRun generate_one, generate_many, train_one, train_many;
   double generate_efficiency = 0, train_efficiency = 0;  // many / one
   double allreduce_ms_per_step = 0, allreduce_share = 0;  // of the many-rank epoch
+  double wait_ms_per_step = 0, wait_share = 0;
 
   nlohmann::json to_json() const;
   std::string to_text() const;

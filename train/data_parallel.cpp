@@ -27,7 +27,11 @@ DataParallel::DataParallel(Model& model) : model_(model), active_(mpi::job().par
 
 void DataParallel::sum_gradients(int samples, int whole_samples) {
   if (!active_) return;
+  // Waiting for the slowest rank is counted apart from the sum itself.
+  const auto waited = Clock::now();
+  mpi::barrier();
   const auto t0 = Clock::now();
+  wait_seconds_ += std::chrono::duration<double>(t0 - waited).count();
   const float weight = static_cast<float>(samples) / static_cast<float>(whole_samples);
   float* at = flat_.data();
   for (const nn::Parameter<float>* p : model_.parameters())

@@ -28,13 +28,14 @@ class DataParallel {
   // digest) after each epoch.
   void require_same_options(const std::string& options_json) const;
   void require_same_weights(const RMSProp<float>& optimiser, int epoch) const;
-  double seconds() const { return seconds_; }  // spent in sum_gradients and sum
+  double seconds() const { return seconds_; }  // summing, in sum_gradients and sum
+  double wait_seconds() const { return wait_seconds_; }  // waiting for the slowest rank first
 
  private:
   Model& model_;
   bool active_;
   std::vector<float> flat_;
-  double seconds_ = 0;
+  double seconds_ = 0, wait_seconds_ = 0;
 };
 
 // FNV-1a over the bytes of every parameter value and optimiser state buffer.

@@ -400,8 +400,10 @@ std::string epoch_line(const EpochReport& r, int epochs, bool validated) {
                   r.epoch, epochs, r.train_loss, r.val_loss, r.val_accuracy, r.samples_per_second,
                   duration_text(r.seconds).c_str());
   if (!mpi::job().parallel()) return line;
-  char share[64];
-  std::snprintf(share, sizeof share, "  (allreduce %.1f%%)", 100 * r.allreduce_seconds / std::max(r.seconds, 1e-9));
+  char share[96];
+  const double seconds = std::max(r.seconds, 1e-9);
+  std::snprintf(share, sizeof share, "  (allreduce %.1f%%, waiting for other ranks %.1f%%)",
+                100 * r.allreduce_seconds / seconds, 100 * r.wait_seconds / seconds);
   return line + std::string(share);
 }
 
@@ -470,7 +472,7 @@ TrainResult train(const TrainOptions& options) {
     const auto t0 = Clock::now();
     EpochReport report;
     report.epoch = epoch + 1;
-    const double allreduce_before = parallel.seconds();
+    const double allreduce_before = parallel.seconds(), wait_before = parallel.wait_seconds();
     const auto [loss, samples] = train_epoch(options, *prepared, epoch, batch, model, optimiser, parallel, progress);
     report.train_loss = loss;
     report.samples_per_second = samples / std::max(std::chrono::duration<double>(Clock::now() - t0).count(), 1e-9);
@@ -480,6 +482,7 @@ TrainResult train(const TrainOptions& options) {
     report.val_accuracy = v.accuracy;
     report.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     report.allreduce_seconds = parallel.seconds() - allreduce_before;
+    report.wait_seconds = parallel.wait_seconds() - wait_before;
     result.epochs.push_back(report);
     save(epoch + 1);
     progress.line(epoch_line(report, c.epochs, !split.validation.empty()));

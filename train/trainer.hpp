@@ -49,6 +49,7 @@ struct EpochReport {
   double seconds = 0;
   double samples_per_second = 0;  // training states (frames) per second: forward + backward + step
   double allreduce_seconds = 0;   // under MPI: summing the ranks' gradients and counters
+  double wait_seconds = 0;        // under MPI: waiting for the slowest rank before each sum
 };
 
 struct TrainResult {
