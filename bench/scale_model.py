@@ -66,10 +66,11 @@ def main():
     print("|---|---|---|---|---|---|")
     for nodes in (1, 8, 64, 512):
         for gbit in (10, 100):
+            # Past 32 machines a batch of 32 leaves some with no frame: the efficiency only falls.
             eff = step_s(1, gbit, 32, node_rate) / (nodes * step_s(nodes, gbit, 32, node_rate))
-            gen_h = 1e6 * frames_per_episode / (nodes * gen["rate"]) / 3600
+            gen_min = 1e6 * frames_per_episode / (nodes * gen["rate"]) / 60
             print(f"| {nodes} | {gbit} Gb/s | {1e3 * allreduce_s(nodes, gbit):.1f} ms | {eff:.2f} | "
-                  f"{table_minutes(nodes, gbit, cells, node_rate, a.batch) / 60:.1f} h | {gen_h:.2f} h |")
+                  f"{table_minutes(nodes, gbit, cells, node_rate, a.batch) / 60:.1f} h | {gen_min:.1f} min |")
             if nodes == 1:
                 break
 
