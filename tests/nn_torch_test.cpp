@@ -41,10 +41,7 @@ void compare_with_torch(ModelKind kind) {
   const std::string in = dir / "in.bin", out = dir / "out.bin";
   {
     std::ofstream f(in, std::ios::binary);
-    for (const auto* p : model.parameters()) {
-      std::vector<uint32_t> dims(p->shape.begin(), p->shape.end());
-      write_tensor(f, p->name, dims, p->data());
-    }
+    write_parameters(f, model);
     write_tensor(f, "frames", {B, 3, uint32_t(c.height), uint32_t(c.width)}, frames.data());
     for (int b = 0; b < B; ++b) {
       std::vector<float> t(instructions[b].begin(), instructions[b].end());

@@ -43,10 +43,7 @@ TEST(RecurrentTorch, EpisodesAndOneRMSPropStepMatchPyTorch) {
   const std::string in = dir / "in.bin", out = dir / "out.bin";
   {
     std::ofstream f(in, std::ios::binary);
-    for (const auto* p : model.parameters()) {
-      std::vector<uint32_t> dims(p->shape.begin(), p->shape.end());
-      write_tensor(f, p->name, dims, p->data());
-    }
+    write_parameters(f, model);
     write_tensor(f, "frames", {N, 3, uint32_t(c.height), uint32_t(c.width)}, frames.data());
     for (size_t e = 0; e < instructions.size(); ++e) {
       std::vector<float> t(instructions[e].begin(), instructions[e].end());

@@ -23,6 +23,16 @@ inline void write_tensor(std::ofstream& f, const std::string& name, const std::v
   f.write(reinterpret_cast<const char*>(dims.data()), 4 * nd).write(reinterpret_cast<const char*>(data), 4 * count);
 }
 
+// Every parameter of `model` (anything with parameters() of nn::Parameter), named and shaped as
+// its state_dict entry.
+template <class Net>
+void write_parameters(std::ofstream& f, const Net& model) {
+  for (const auto* p : model.parameters()) {
+    std::vector<uint32_t> dims(p->shape.begin(), p->shape.end());
+    write_tensor(f, p->name, dims, p->data());
+  }
+}
+
 inline Tensors read_tensors(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   Tensors out;
