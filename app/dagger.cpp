@@ -36,8 +36,8 @@ void add_dagger(CLI::App& root) {
       "The defaults are the small preset's easy cell (best measured settings); --recipe paper for the paper's. "
       "A killed run resumes from its last finished round when rerun with the same flags");
   cmd->add_option("--algo", f->algo, "bc | dagger")->capture_default_str()->check(CLI::IsMember({"bc", "dagger"}));
-  cmd->add_option("--model", f->model, "ga (Gated-Attention) | concat")
-      ->capture_default_str()->check(CLI::IsMember({"ga", "concat"}));
+  cmd->add_option("--model", f->model, "ga (Gated-Attention) | concat | ga-lstm (recurrent, trained on whole episodes)")
+      ->capture_default_str()->check(CLI::IsMember({"ga", "concat", "ga-lstm"}));
   cmd->add_option("--mode", f->mode, "easy | medium | hard")
       ->capture_default_str()->check(CLI::IsMember({"easy", "medium", "hard"}));
   cmd->add_option("--rounds", o.rounds, "Outer iterations R")->capture_default_str()->check(CLI::PositiveNumber);
@@ -67,7 +67,7 @@ void add_dagger(CLI::App& root) {
     o.algo = train::parse_imitation_algo(f->algo);
     o.model = train::parse_model_kind(f->model);
     o.mode = parse_mode(f->mode);
-    o.train = training_config(*cmd, *settings);
+    o.train = training_config(*cmd, *settings, o.model);
     o.seed = run_seed(f->seed);
     o.env = env_config(f->env);
     o.progress = !f->quiet;

@@ -25,12 +25,14 @@ void add_train(CLI::App& root) {
   train::TrainOptions& o = f->options;
   auto* cmd = root.add_subcommand(
       "train",
-      "Train the Concat or Gated-Attention network on recorded demonstrations (every shard of the given "
+      "Train the Concat, Gated-Attention or recurrent Gated-Attention network on recorded demonstrations (every shard of the given "
       "folders), with RMSProp, a validation split by episode, and a checkpoint after every epoch. Without "
       "tuning flags it trains with the best measured settings (shown as defaults); --recipe paper for the paper's");
   auto* data = cmd->add_option("--data", o.data, "Dataset folders (or shard files); every shard is read");
-  cmd->add_option("--model", f->model, "Network: ga (Gated-Attention) | concat")
-      ->capture_default_str()->check(CLI::IsMember({"ga", "concat"}));
+  cmd->add_option("--model", f->model,
+                  "Network: ga (Gated-Attention) | concat | ga-lstm (the recurrent Gated-Attention network, trained "
+                  "on whole episodes: --batch counts states, whole episodes until it is reached)")
+      ->capture_default_str()->check(CLI::IsMember({"ga", "concat", "ga-lstm"}));
   const auto settings =
       add_training_flags(*cmd, "Total epochs, a resumed run counting those done (0 writes the freshly initialised checkpoint)");
   cmd->add_option("--seed", o.seed, "Seed for the initial weights, the validation split and the shuffles")
@@ -64,11 +66,11 @@ void add_train(CLI::App& root) {
       if (!given("--seed")) o.seed = then.seed;
       if (!given("--threads")) o.threads = then.threads;
       if (!given("--out")) o.out = o.resume;
-      o.config = training_config(*cmd, *settings, given("--recipe") ? recipe_settings(*settings) : then.config);
+      o.config = training_config(*cmd, *settings, given("--recipe") ? recipe_settings(*settings, o.model) : then.config);
     } else {
       if (data->count() == 0) throw CLI::RequiredError("--data");
       if (out->count() == 0) throw CLI::RequiredError("--out");
-      o.config = training_config(*cmd, *settings);
+      o.config = training_config(*cmd, *settings, o.model);
     }
     o.progress = !f->quiet;
     o.prefetch = !f->no_prefetch;

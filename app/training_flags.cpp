@@ -19,7 +19,7 @@ std::shared_ptr<TrainingFlags> add_training_flags(CLI::App& cmd, const std::stri
   const train::TrainConfig paper = train::TrainConfig::paper();
   cmd.add_option("--recipe", f->recipe,
                  "Training settings the other flags start from: measured (the defaults shown, the best measured; "
-                 "docs/training.md) | paper (the paper's: " +
+                 "for ga-lstm without relabel, frame-instructions and drop-repeats; docs/training.md) | paper (the paper's: " +
                      train::loss_kind_name(paper.loss) + " loss, lr " + number_text(paper.lr) + ", batch " +
                      std::to_string(paper.batch) + ", " + std::to_string(paper.epochs) +
                      " epochs, no mirroring or relabelling, one instruction per frame; it collapses to always "
@@ -43,12 +43,13 @@ std::shared_ptr<TrainingFlags> add_training_flags(CLI::App& cmd, const std::stri
   return f;
 }
 
-train::TrainConfig recipe_settings(const TrainingFlags& flags) {
-  return flags.recipe == "paper" ? train::TrainConfig::paper() : train::TrainConfig();
+train::TrainConfig recipe_settings(const TrainingFlags& flags, train::ModelKind model) {
+  if (flags.recipe == "paper") return train::TrainConfig::paper();
+  return train::is_recurrent(model) ? train::TrainConfig().whole_episodes() : train::TrainConfig();
 }
 
-train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags) {
-  return training_config(cmd, flags, recipe_settings(flags));
+train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags, train::ModelKind model) {
+  return training_config(cmd, flags, recipe_settings(flags, model));
 }
 
 train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags, const train::TrainConfig& base) {

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "train/model_kind.hpp"
 #include "train/train_config.hpp"
 
 namespace raygate::app {
@@ -19,12 +20,13 @@ struct TrainingFlags {
 // Adds --recipe and one flag per setting to `cmd`; `epochs_help` replaces the epochs line.
 std::shared_ptr<TrainingFlags> add_training_flags(CLI::App& cmd, const std::string& epochs_help);
 
-// The settings --recipe names: the measured defaults or the paper's.
-train::TrainConfig recipe_settings(const TrainingFlags& flags);
+// The settings --recipe names for `model`: the measured defaults (TrainConfig::whole_episodes() for
+// ga-lstm) or the paper's.
+train::TrainConfig recipe_settings(const TrainingFlags& flags, train::ModelKind model);
 
 // The settings of a run: `base` (the recipe's, or a resumed run's), with every flag given on
 // the command line on top. Throws std::invalid_argument naming the flag of a bad value.
-train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags);
+train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags, train::ModelKind model);
 train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags, const train::TrainConfig& base);
 
 // Runs `f`, rethrowing a SettingError as one line that names its flag.

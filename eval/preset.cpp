@@ -43,7 +43,7 @@ void ExperimentConfig::validate() const {
     if (v != a && v != b) fail(std::string(key) + " must be " + a + " or " + b + ", not " + quoted(v));
   };
   check_members("algos", algos, {"bc", "dagger"});
-  check_members("models", models, {"concat", "ga"});
+  check_members("models", models, {"concat", "ga", "ga-lstm"});
   check_members("modes", modes, {"easy", "medium", "hard"});
   for (const std::string& mode : modes) {  // each mode's own values of the per-mode keys
     const int mode_rounds = rounds.for_mode(mode);

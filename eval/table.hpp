@@ -31,8 +31,12 @@ struct Score {
 nlohmann::json to_json(const Score& s);
 Score score_from_json(const nlohmann::json& j);
 
-// The paper's Table 1 number for a cell: MT and ZSL accuracy, or nullopt when the paper has
-// none (an unknown algorithm, model or mode).
+// The table's algorithms and models, in the paper's row order (the recurrent network last).
+inline constexpr const char* kTableAlgos[] = {"bc", "dagger"};
+inline constexpr const char* kTableModels[] = {"concat", "ga", "ga-lstm"};
+
+// The paper's number for a cell: MT and ZSL accuracy (Table 1; for ga-lstm the paper's A3C GA
+// agent), or nullopt when the paper has none (an unknown algorithm, model or mode).
 struct PaperCell {
   double mt = 0, zsl = 0;
 };
@@ -41,7 +45,7 @@ std::optional<PaperCell> paper_number(const std::string& algo, const std::string
 
 struct CellResult {
   std::string algo;   // "bc" | "dagger"
-  std::string model;  // "concat" | "ga"
+  std::string model;  // "concat" | "ga" | "ga-lstm"
   std::string mode;   // "easy" | "medium" | "hard"
   Score mt, zsl;
   std::vector<double> curve;  // MT accuracy after each round (round 1..R)

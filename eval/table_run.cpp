@@ -101,8 +101,8 @@ std::vector<CellSpec> cell_grid(const ExperimentConfig& c) {
   std::vector<CellSpec> grid;
   for (uint64_t seed : c.cell_seeds())
     for (const std::string& mode : c.modes)
-      for (const char* algo : {"bc", "dagger"})
-        for (const char* model : {"concat", "ga"})
+      for (const char* algo : kTableAlgos)
+        for (const char* model : kTableModels)
           if (std::count(c.algos.begin(), c.algos.end(), algo) && std::count(c.models.begin(), c.models.end(), model))
             grid.push_back({algo, model, mode, seed});
   return grid;
@@ -160,6 +160,7 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   o.oracle = c.oracle.for_mode(mode);
   o.env = c.env_for(mode);
   o.train = c.train.for_mode(mode);
+  if (train::is_recurrent(o.model)) o.train = o.train.whole_episodes();  // docs/experiments.md
   o.threads = threads;
   o.out_dir = run_dir;
   o.progress = progress;

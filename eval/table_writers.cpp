@@ -85,8 +85,8 @@ const OracleRow* find_oracle(const TableResult& t, const std::string& mode) {
 // Rows in the paper's order, limited to the algorithms and models present.
 std::vector<std::pair<std::string, std::string>> rows_of(const TableResult& t) {
   std::vector<std::pair<std::string, std::string>> rows;
-  for (const char* algo : {"bc", "dagger"})
-    for (const char* model : {"concat", "ga"})
+  for (const char* algo : kTableAlgos)
+    for (const char* model : kTableModels)
       for (const CellResult& c : t.cells)
         if (c.algo == algo && c.model == model) {
           rows.emplace_back(algo, model);
@@ -104,7 +104,7 @@ std::string ga_above_concat_by_seed(const TableResult& t, const std::string& mod
     double ga_sum = 0, concat_sum = 0;
     int splits = 0;
     bool complete = true;
-    for (const char* algo : {"bc", "dagger"}) {
+    for (const char* algo : kTableAlgos) {
       const std::vector<const CellResult*> ga = cells_of(t, algo, "ga", mode), concat = cells_of(t, algo, "concat", mode);
       if (ga.empty() && concat.empty()) continue;  // an algorithm the table does not have
       auto at_seed = [&](const std::vector<const CellResult*>& cells) -> const CellResult* {
@@ -227,7 +227,7 @@ std::string to_markdown(const TableResult& t) {
   for (const std::string& mode : t.modes) {
     double ga_sum = 0, concat_sum = 0;  // the "GA above Concat in each mode": the mode's mean
     int splits = 0;
-    for (const char* algo : {"bc", "dagger"}) {
+    for (const char* algo : kTableAlgos) {
       const std::vector<const CellResult*> ga = cells_of(t, algo, "ga", mode);
       const std::vector<const CellResult*> concat = cells_of(t, algo, "concat", mode);
       if (ga.empty() || concat.empty()) continue;

@@ -31,6 +31,13 @@ void MixturePolicy::act(const std::vector<Observation>& batch, std::vector<Actio
   }
   Policy* policies[2] = {oracle_, learner_};
   std::vector<Action> out;
+  if (has_memory()) {
+    // A learner with memory sees every step, also those the oracle takes.
+    learner_->act(batch, out);
+    if (out.size() != batch.size()) throw std::runtime_error("policy " + learner_->name() + " returned a wrong number of actions");
+    for (size_t i = 0; i < batch.size(); ++i) actions[i] = out[i];
+    part[1].clear();
+  }
   for (int who = 0; who < 2; ++who) {
     if (part[who].empty()) continue;
     policies[who]->act(part[who], out);
@@ -39,6 +46,8 @@ void MixturePolicy::act(const std::vector<Observation>& batch, std::vector<Actio
     for (size_t k = 0; k < out.size(); ++k) actions[where[who][k]] = out[k];
   }
 }
+
+bool MixturePolicy::has_memory() const { return learner_ && beta_ < 1 && learner_->has_memory(); }
 
 bool MixturePolicy::needs_frames() const {
   return oracle_->needs_frames() || (learner_ && beta_ < 1 && learner_->needs_frames());

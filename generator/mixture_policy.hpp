@@ -20,6 +20,7 @@ class MixturePolicy final : public Policy {
 
   // Asks each policy only for its own share of the batch; thread-safe when both are.
   void act(const std::vector<Observation>& batch, std::vector<Action>& actions) override;
+  bool has_memory() const override;
   bool needs_frames() const override;
   std::string name() const override;  // "mixture(oracle-direct, <learner>, beta=0.5)"
   double beta() const { return beta_; }

@@ -23,6 +23,9 @@ class Policy {
   virtual void act(const std::vector<Observation>& batch, std::vector<Action>& actions) = 0;
   // False when the policy reads true state only, so frames need not be rendered for it.
   virtual bool needs_frames() const { return true; }
+  // True when the policy remembers earlier steps of an episode (a recurrent network): then
+  // every act() call must hold every running episode, each step in order from its first.
+  virtual bool has_memory() const { return false; }
   virtual std::string name() const = 0;
 };
 

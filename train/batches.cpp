@@ -172,6 +172,8 @@ BatchStream::BatchStream(const TrainingData& data, BatchPlan plan)
       batch_size_(plan.batch_size),
       part_(plan.part),
       parts_(plan.parts),
+      episode_lengths_(std::move(plan.episode_lengths)),
+      batch_ends_(std::move(plan.batch_ends)),
       layout_(plan.layout),
       prefetch_(plan.prefetch) {
   if (batch_size_ <= 0) throw std::invalid_argument("batch size must be positive");
@@ -188,6 +190,19 @@ BatchStream::BatchStream(const TrainingData& data, BatchPlan plan)
   if (extra_choice_.size() != states_.size() * static_cast<size_t>(extra_))
     throw std::invalid_argument("extra choices: " + std::to_string(extra_choice_.size()) + " for " +
                                 std::to_string(states_.size()) + " states x " + std::to_string(extra_));
+  if (!episode_lengths_.empty()) {
+    episode_first_.assign(1, 0);
+    for (uint32_t n : episode_lengths_) episode_first_.push_back(episode_first_.back() + n);
+    if (episode_first_.back() != states_.size())
+      throw std::invalid_argument("episode lengths add up to " + std::to_string(episode_first_.back()) + " states, not " +
+                                  std::to_string(states_.size()));
+    for (size_t j = 0; j < batch_ends_.size(); ++j)
+      if (batch_ends_[j] > episode_lengths_.size() || (j > 0 && batch_ends_[j] <= batch_ends_[j - 1]))
+        throw std::invalid_argument("episode batch ends must rise to the number of episodes");
+    if (batch_ends_.empty() || batch_ends_.back() != episode_lengths_.size())
+      throw std::invalid_argument("episode batches must end at the last episode");
+    if (relabels_) throw std::invalid_argument("whole-episode batches are shown with their recorded instructions");
+  }
   if (prefetch_ && num_batches() > 0) worker_ = std::thread([this] { produce(); });
 }
 
@@ -202,16 +217,33 @@ BatchStream::~BatchStream() {
   }
 }
 
-size_t BatchStream::num_batches() const { return (states_.size() + batch_size_ - 1) / batch_size_; }
+size_t BatchStream::num_batches() const {
+  if (!episode_lengths_.empty()) return batch_ends_.size();
+  return (states_.size() + batch_size_ - 1) / batch_size_;
+}
 
 void BatchStream::fill(size_t batch_index, Batch& b) const {
-  const size_t whole_begin = batch_index * batch_size_;
-  const size_t whole_end = std::min(states_.size(), whole_begin + batch_size_);
+  size_t whole_begin, whole_end, begin, end;
+  b.lengths.clear();
+  if (!episode_lengths_.empty()) {
+    const size_t first = batch_index == 0 ? 0 : batch_ends_[batch_index - 1], last = batch_ends_[batch_index];
+    const mpi::Share piece = mpi::share_of(last - first, part_, parts_);
+    whole_begin = episode_first_[first];
+    whole_end = episode_first_[last];
+    begin = episode_first_[first + piece.first];
+    end = episode_first_[first + piece.first + piece.count];
+    for (size_t e = first + piece.first; e < first + piece.first + piece.count; ++e)
+      b.lengths.push_back(static_cast<int>(episode_lengths_[e]));
+  } else {
+    whole_begin = batch_index * batch_size_;
+    whole_end = std::min(states_.size(), whole_begin + batch_size_);
+    const mpi::Share piece = mpi::share_of(whole_end - whole_begin, part_, parts_);
+    begin = whole_begin + piece.first;
+    end = begin + piece.count;
+  }
   b.whole_frames = static_cast<int>(whole_end - whole_begin);
   b.whole_size = b.whole_frames;
   for (size_t at = whole_begin * extra_; at < whole_end * extra_; ++at) b.whole_size += extra_choice_[at] != kNoChoice;
-  const mpi::Share piece = mpi::share_of(whole_end - whole_begin, part_, parts_);
-  const size_t begin = whole_begin + piece.first, end = begin + piece.count;
   const int h = data_.height(), w = data_.width();
   const size_t frame_bytes = static_cast<size_t>(h) * w * 3;
   b.frames = static_cast<int>(end - begin);

@@ -93,6 +93,9 @@ struct Batch {
   std::vector<std::vector<int>> tokens;    // [size][words]: the episode's instruction
   std::vector<int> labels;                 // [size]: the oracle's action (0 left, 1 right, 2 forward)
   std::vector<StateRef> states;            // [size]: where each sample came from
+  // Whole-episode batches (BatchPlan::episode_lengths): the lengths of this part's episodes,
+  // whose states are the samples one after another in step order.
+  std::vector<int> lengths;
 };
 
 // uint8 HWC (one frame, height x width x 3) -> float CHW / 255 at out (PyTorch's layout).
@@ -122,6 +125,12 @@ struct BatchPlan {
   // Data-parallel training: each batch of batch_size frames is cut into `parts` contiguous
   // pieces (mpi::share_of; a piece may be empty) and this stream reads piece `part` only.
   int part = 0, parts = 1;
+  // Whole episodes (the recurrent network, which learns through time): when not empty,
+  // `states` holds episodes one after another in step order, episode_lengths[k] states each,
+  // and batch j holds episodes [batch_ends[j-1], batch_ends[j]) (from 0 for the first);
+  // batch_size is then unused, and a part takes a contiguous share of each batch's episodes.
+  std::vector<uint32_t> episode_lengths;
+  std::vector<uint32_t> batch_ends;
 };
 
 // Reads `states` in the given order as batches of `batch_size` (the last may be smaller),
@@ -154,6 +163,8 @@ class BatchStream {
   std::vector<uint32_t> extra_choice_;     // [states * extra_]
   int batch_size_;
   int part_, parts_;
+  std::vector<uint32_t> episode_lengths_, batch_ends_;  // whole-episode batches (or empty)
+  std::vector<size_t> episode_first_;                   // [episodes + 1]: each one's first state
   FrameLayout layout_;
   size_t next_index_ = 0;  // next batch handed out
   // Prefetch, one batch ahead: the worker fills its own batch, then swaps it with slot_ once

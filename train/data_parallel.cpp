@@ -18,10 +18,11 @@ uint64_t fnv1a(const void* data, size_t bytes, uint64_t h = 0xcbf29ce484222325ul
 
 }  // namespace
 
-DataParallel::DataParallel(Model& model) : model_(model), active_(mpi::job().parallel()) {
+DataParallel::DataParallel(std::vector<nn::Parameter<float>*> parameters)
+    : parameters_(std::move(parameters)), active_(mpi::job().parallel()) {
   if (!active_) return;
   size_t n = 0;
-  for (const nn::Parameter<float>* p : model_.parameters()) n += p->size();
+  for (const nn::Parameter<float>* p : parameters_) n += p->size();
   flat_.resize(n);
 }
 
@@ -34,11 +35,11 @@ void DataParallel::sum_gradients(int samples, int whole_samples) {
   wait_seconds_ += std::chrono::duration<double>(t0 - waited).count();
   const float weight = static_cast<float>(samples) / static_cast<float>(whole_samples);
   float* at = flat_.data();
-  for (const nn::Parameter<float>* p : model_.parameters())
+  for (const nn::Parameter<float>* p : parameters_)
     for (float g : p->grad) *at++ = g * weight;
   mpi::sum(flat_.data(), flat_.size());
   at = flat_.data();
-  for (nn::Parameter<float>* p : model_.parameters())
+  for (nn::Parameter<float>* p : parameters_)
     for (float& g : p->grad) g = *at++;
   seconds_ += std::chrono::duration<double>(Clock::now() - t0).count();
 }

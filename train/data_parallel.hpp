@@ -8,14 +8,15 @@
 #include <string>
 #include <vector>
 
-#include "train/model.hpp"
+#include "train/nn/parameter.hpp"
 #include "train/rmsprop.hpp"
 
 namespace raygate::train {
 
 class DataParallel {
  public:
-  explicit DataParallel(Model& model);
+  // The parameters of the network every rank trains, in the same order on every rank.
+  explicit DataParallel(std::vector<nn::Parameter<float>*> parameters);
 
   bool active() const { return active_; }
   // Replaces each rank's gradient (the mean over its `samples` of the batch) by the whole
@@ -32,7 +33,7 @@ class DataParallel {
   double wait_seconds() const { return wait_seconds_; }  // waiting for the slowest rank first
 
  private:
-  Model& model_;
+  std::vector<nn::Parameter<float>*> parameters_;
   bool active_;
   std::vector<float> flat_;
   double seconds_ = 0, wait_seconds_ = 0;

@@ -1,16 +1,19 @@
 #pragma once
 // The learned policy: a trained network acting in rollouts. act() sees many episodes in
-// lockstep and runs batched forwards (frames -> [B,H,W,3] floats / 255, the instruction's
+// lockstep and runs batched forwards (the recurrent network one step of each episode, with
+// the episode's memory from its earlier steps) (frames -> [B,H,W,3] floats / 255, the instruction's
 // token ids from the catalog), then takes the argmax action (greedy, the default) or draws
 // one from the network's probabilities (sample). The draw is a coin of (episode seed, step),
 // so it is deterministic too: the same observations give the same actions (for a fixed
 // thread count).
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "generator/policy.hpp"
 #include "train/model.hpp"
+#include "train/recurrent_model.hpp"
 
 namespace raygate::train {
 
@@ -27,18 +30,30 @@ class LearnedPolicy : public Policy {
   // activation memory (a 3x168x300 frame needs about 2 MB of activations).
   explicit LearnedPolicy(std::unique_ptr<Model> model, int threads = 0, int max_batch = 64,
                          ActionChoice choice = ActionChoice::greedy);
+  // The recurrent network: every act() call must hold every running episode (rollouts step
+  // them in lockstep), each step in order from its first.
+  explicit LearnedPolicy(std::unique_ptr<RecurrentModel> model, int threads = 0, int max_batch = 64,
+                         ActionChoice choice = ActionChoice::greedy);
 
   void act(const std::vector<Observation>& batch, std::vector<Action>& actions) override;
   bool needs_frames() const override { return true; }
+  bool has_memory() const override { return recurrent_ != nullptr; }
   std::string name() const override;  // "learned-ga", or "learned-ga-sampled"
 
   // The frame size the network was built for: rollouts must render at this size.
-  int height() const { return model_->config().height; }
-  int width() const { return model_->config().width; }
-  const Model& model() const { return *model_; }
+  int height() const;
+  int width() const;
 
  private:
+  // Fills frames_ and tokens_ with observations [begin, begin + n).
+  void prepare(const std::vector<Observation>& batch, size_t begin, size_t n);
+  void act_recurrent(const std::vector<Observation>& batch, std::vector<Action>& actions);
+
   std::unique_ptr<Model> model_;
+  std::unique_ptr<RecurrentModel> recurrent_;
+  // The recurrent network's memory of each running episode, by the episode's address (a
+  // rollout keeps an episode in place while it runs); only the last call's episodes are kept.
+  std::map<const Episode*, RecurrentState<float>> memory_;
   int threads_;
   int max_batch_;
   ActionChoice choice_;

@@ -8,7 +8,6 @@
 
 #include <omp.h>
 
-#include "base/error_text.hpp"
 #include "generator/random.hpp"
 #include "train/nn/chunks.hpp"
 #include "train/nn/concat.hpp"
@@ -20,16 +19,6 @@
 #include "train/nn/threads.hpp"
 
 namespace raygate::train {
-
-ModelKind parse_model_kind(const std::string& name) {
-  if (name == "ga" || name == "gated-attention" || name == "gated_attention") return ModelKind::gated_attention;
-  if (name == "concat") return ModelKind::concat;
-  throw std::runtime_error("unknown model " + quoted(name) + " (expected ga or concat)");
-}
-
-std::string model_kind_name(ModelKind kind) { return kind == ModelKind::gated_attention ? "ga" : "concat"; }
-
-double paper_parameter_count(ModelKind kind) { return kind == ModelKind::gated_attention ? 5.09e6 : 5.21e6; }
 
 namespace {
 constexpr int kAttention = 64;  // GA gates = conv3's channels
@@ -65,6 +54,8 @@ std::string shape_text(std::initializer_list<int> dims) {
 }  // namespace
 
 void ModelConfig::validate() const {
+  if (is_recurrent(kind))
+    throw std::runtime_error(model_kind_name(kind) + " is the recurrent network (train/recurrent_model.hpp), not a feed-forward one");
   if (vocabulary < 1 || embedding < 1 || hidden < 1 || fc < 1 || actions < 1)
     throw std::runtime_error("model sizes (vocabulary, embedding, hidden, fc, actions) must be positive");
   // The three convs need at least 44x44 input (8/4 -> 10, 4/2 -> 4, 4/2 -> 1).

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "train/loss.hpp"
+#include "train/model_kind.hpp"
 #include "train/nn/conv2d.hpp"
 #include "train/nn/embedding.hpp"
 #include "train/nn/gru.hpp"
@@ -24,14 +25,6 @@
 #include "train/rmsprop.hpp"
 
 namespace raygate::train {
-
-enum class ModelKind { concat, gated_attention };
-
-// "ga" | "concat" (also "gated-attention"); throws for anything else.
-ModelKind parse_model_kind(const std::string& name);
-std::string model_kind_name(ModelKind kind);  // "ga" | "concat"
-// The paper's reported parameter count (BC/DAgger): Concat 5.21M, GA 5.09M.
-double paper_parameter_count(ModelKind kind);
 
 struct ModelConfig {
   ModelKind kind = ModelKind::gated_attention;

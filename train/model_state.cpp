@@ -21,13 +21,10 @@ NamedTensor tensor_of(const std::string& name, const std::vector<uint64_t>& shap
 
 [[noreturn]] void fail(const std::string& path, const std::string& what) { throw CheckpointError(path + ": " + what); }
 
-}  // namespace
-
-const std::vector<std::string>& model_vocabulary() { return Catalog::standard().vocabulary(); }
-
-Checkpoint make_checkpoint(const Model& model, const RMSProp<float>* optimiser) {
+template <class Net>
+Checkpoint checkpoint_of(const Net& model, const std::string& kind, const RMSProp<float>* optimiser) {
   Checkpoint c;
-  c.model_kind = model_kind_name(model.kind());
+  c.model_kind = kind;
   c.vocabulary = model_vocabulary();
   c.height = model.config().height;
   c.width = model.config().width;
@@ -37,9 +34,9 @@ Checkpoint make_checkpoint(const Model& model, const RMSProp<float>* optimiser) 
   if (optimiser) {
     const RMSProp<float>& opt = *optimiser;
     const auto& params = opt.parameters();
-    for (const std::string& kind : opt.state_kinds())
+    for (const std::string& k : opt.state_kinds())
       for (size_t i = 0; i < params.size(); ++i)
-        c.optimizer[kind].push_back(tensor_of(params[i]->name, shape_of(*params[i]), opt.state(kind, i)));
+        c.optimizer[k].push_back(tensor_of(params[i]->name, shape_of(*params[i]), opt.state(k, i)));
     nlohmann::json j = nlohmann::json::parse(opt.options().to_json());
     j["step"] = opt.steps();
     c.optimizer_json = j.dump();
@@ -47,40 +44,11 @@ Checkpoint make_checkpoint(const Model& model, const RMSProp<float>* optimiser) 
   return c;
 }
 
-ModelConfig model_config_of(const std::string& path, const Checkpoint& ckpt) {
-  ModelConfig m;
-  try {
-    m.kind = parse_model_kind(ckpt.model_kind);
-  } catch (const std::exception&) {
-    fail(path, "unknown model kind '" + ckpt.model_kind + "'");
-  }
-  m.height = ckpt.height;
-  m.width = ckpt.width;
-  m.vocabulary = static_cast<int>(ckpt.vocabulary.size());
-  nlohmann::json j = nlohmann::json::parse(ckpt.model_config_json, nullptr, false);
-  if (j.is_object()) {  // sizes other than the paper's, when a checkpoint has them
-    auto take = [&](const char* key, int& field) {
-      if (j.contains(key) && j[key].is_number_integer()) field = j[key].get<int>();
-    };
-    take("embedding", m.embedding);
-    take("hidden", m.hidden);
-    take("fc", m.fc);
-    take("actions", m.actions);
-    // A network with the previous-action input, a setting since removed (no measured gain).
-    if (j.value("previous_action", false) == true)
-      fail(path, "a network with the previous-action input, which this raygate no longer has "
-                 "(docs/notes/2026-12-20-removed-settings.md)");
-  }
-  try {
-    m.validate();
-  } catch (const std::exception& e) {
-    fail(path, e.what());
-  }
-  return m;
-}
-
-void load_parameters(const std::string& path, const Checkpoint& ckpt, Model& model) {
-  require_model_kind(path, ckpt, model_kind_name(model.kind()));
+// Every parameter of `model` from `ckpt`, after checking kind, image size, vocabulary and
+// every name and shape.
+template <class Net>
+void copy_parameters(const std::string& path, const Checkpoint& ckpt, const std::string& kind, Net& model) {
+  require_model_kind(path, ckpt, kind);
   if (ckpt.height != model.config().height || ckpt.width != model.config().width)
     fail(path, "checkpoint image size " + std::to_string(ckpt.height) + "x" + std::to_string(ckpt.width) +
                    ", model is " + std::to_string(model.config().height) + "x" + std::to_string(model.config().width));
@@ -100,6 +68,76 @@ void load_parameters(const std::string& path, const Checkpoint& ckpt, Model& mod
     if (!known) fail(path, "unexpected tensor " + t.name + " for a " + ckpt.model_kind + " model");
   }
   for (nn::Parameter<float>* p : params) p->value = ckpt.find(p->name)->values;
+}
+
+// The model_config attribute's sizes, when a checkpoint has them (sizes other than the paper's).
+void take_sizes(const nlohmann::json& j, std::initializer_list<std::pair<const char*, int*>> fields) {
+  if (!j.is_object()) return;
+  for (const auto& [key, field] : fields)
+    if (j.contains(key) && j[key].is_number_integer()) *field = j[key].get<int>();
+}
+
+}  // namespace
+
+const std::vector<std::string>& model_vocabulary() { return Catalog::standard().vocabulary(); }
+
+Checkpoint make_checkpoint(const Model& model, const RMSProp<float>* optimiser) {
+  return checkpoint_of(model, model_kind_name(model.kind()), optimiser);
+}
+
+Checkpoint make_checkpoint(const RecurrentModel& model, const RMSProp<float>* optimiser) {
+  return checkpoint_of(model, model_kind_name(ModelKind::ga_lstm), optimiser);
+}
+
+ModelConfig model_config_of(const std::string& path, const Checkpoint& ckpt) {
+  ModelConfig m;
+  try {
+    m.kind = parse_model_kind(ckpt.model_kind);
+  } catch (const std::exception&) {
+    fail(path, "unknown model kind '" + ckpt.model_kind + "'");
+  }
+  m.height = ckpt.height;
+  m.width = ckpt.width;
+  m.vocabulary = static_cast<int>(ckpt.vocabulary.size());
+  nlohmann::json j = nlohmann::json::parse(ckpt.model_config_json, nullptr, false);
+  take_sizes(j, {{"embedding", &m.embedding}, {"hidden", &m.hidden}, {"fc", &m.fc}, {"actions", &m.actions}});
+  if (j.is_object()) {
+    // A network with the previous-action input, a setting since removed (no measured gain).
+    if (j.value("previous_action", false) == true)
+      fail(path, "a network with the previous-action input, which this raygate no longer has "
+                 "(docs/notes/2026-12-20-removed-settings.md)");
+  }
+  try {
+    m.validate();
+  } catch (const std::exception& e) {
+    fail(path, e.what());
+  }
+  return m;
+}
+
+void load_parameters(const std::string& path, const Checkpoint& ckpt, Model& model) {
+  copy_parameters(path, ckpt, model_kind_name(model.kind()), model);
+}
+
+void load_parameters(const std::string& path, const Checkpoint& ckpt, RecurrentModel& model) {
+  copy_parameters(path, ckpt, model_kind_name(ModelKind::ga_lstm), model);
+}
+
+RecurrentConfig recurrent_config_of(const std::string& path, const Checkpoint& ckpt) {
+  require_model_kind(path, ckpt, model_kind_name(ModelKind::ga_lstm));
+  RecurrentConfig r;
+  r.height = ckpt.height;
+  r.width = ckpt.width;
+  r.vocabulary = static_cast<int>(ckpt.vocabulary.size());
+  take_sizes(nlohmann::json::parse(ckpt.model_config_json, nullptr, false),
+             {{"embedding", &r.embedding}, {"hidden", &r.hidden}, {"linear", &r.linear}, {"lstm", &r.lstm},
+              {"time_embedding", &r.time_embedding}, {"max_steps", &r.max_steps}, {"actions", &r.actions}});
+  try {
+    r.validate();
+  } catch (const std::exception& e) {
+    fail(path, e.what());
+  }
+  return r;
 }
 
 void load_optimizer(const std::string& path, const Checkpoint& ckpt, RMSProp<float>& optimiser) {
@@ -127,6 +165,13 @@ void load_optimizer(const std::string& path, const Checkpoint& ckpt, RMSProp<flo
 std::unique_ptr<Model> load_model(const std::string& path) {
   const Checkpoint ckpt = load_checkpoint(path);
   auto model = std::make_unique<Model>(model_config_of(path, ckpt));
+  load_parameters(path, ckpt, *model);
+  return model;
+}
+
+std::unique_ptr<RecurrentModel> load_recurrent_model(const std::string& path) {
+  const Checkpoint ckpt = load_checkpoint(path);
+  auto model = std::make_unique<RecurrentModel>(recurrent_config_of(path, ckpt));
   load_parameters(path, ckpt, *model);
   return model;
 }

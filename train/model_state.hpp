@@ -8,6 +8,7 @@
 
 #include "train/checkpoint.hpp"
 #include "train/model.hpp"
+#include "train/recurrent_model.hpp"
 #include "train/rmsprop.hpp"
 
 namespace raygate::train {
@@ -16,13 +17,17 @@ namespace raygate::train {
 // from the model's config and the standard catalog's vocabulary. Epoch and configs are the
 // caller's to set.
 Checkpoint make_checkpoint(const Model& model, const RMSProp<float>* optimiser = nullptr);
+Checkpoint make_checkpoint(const RecurrentModel& model, const RMSProp<float>* optimiser = nullptr);
 
 // The ModelConfig a checkpoint was written for (from its model_config attribute).
 ModelConfig model_config_of(const std::string& path, const Checkpoint& ckpt);
+// The RecurrentConfig of a ga-lstm checkpoint.
+RecurrentConfig recurrent_config_of(const std::string& path, const Checkpoint& ckpt);
 
 // Copies every parameter into `model`. Throws CheckpointError naming the file when the kind,
 // image size, vocabulary, a name or a shape differs, or a tensor is missing or extra.
 void load_parameters(const std::string& path, const Checkpoint& ckpt, Model& model);
+void load_parameters(const std::string& path, const Checkpoint& ckpt, RecurrentModel& model);
 
 // Copies the optimiser state (square_avg etc.) and its step count into `optimiser`, whose
 // parameters must be `ckpt`'s. Throws CheckpointError when a kind the optimiser uses is
@@ -32,6 +37,7 @@ void load_optimizer(const std::string& path, const Checkpoint& ckpt, RMSProp<flo
 // The model of a checkpoint file, built at its own config with its weights (for predict and
 // the learned policy).
 std::unique_ptr<Model> load_model(const std::string& path);
+std::unique_ptr<RecurrentModel> load_recurrent_model(const std::string& path);
 
 // The vocabulary a model is built against: the standard catalog's.
 const std::vector<std::string>& model_vocabulary();

@@ -12,33 +12,57 @@
 #include "dataset/hdf5_file.hpp"
 #include "train/batches.hpp"
 #include "train/checkpoint.hpp"
+#include "train/episode_batches.hpp"
 #include "train/learned_policy.hpp"
 #include "train/model_state.hpp"
 #include "train/nn/threads.hpp"
 
 namespace raygate::train {
 
-PredictResult predict(const PredictOptions& o) {
-  if (o.checkpoint.empty()) throw std::invalid_argument("no checkpoint given (--checkpoint)");
-  if (o.out.empty()) throw std::invalid_argument("no output file given (--out)");
-  if (o.batch < 1) throw std::invalid_argument("--batch must be at least 1");
-  if (o.threads < 0) throw std::invalid_argument("--threads must be at least 0 (0: every core)");
-  nn::set_threads(nn::threads_for(o.threads));
+namespace {
 
-  const Checkpoint ckpt = load_checkpoint(o.checkpoint);
-  TrainingData data(o.data);
-  require_image_size(o.checkpoint, ckpt, data.height(), data.width());
-  Model model(model_config_of(o.checkpoint, ckpt));
-  load_parameters(o.checkpoint, ckpt, model);
-  const bool ga = model.kind() == ModelKind::gated_attention;
+// One batch through a network: its probabilities [size, 3], and its attention [size, 64]
+// (null for Concat). The recurrent network runs each episode of the batch from its start.
+struct Pass {
+  const float* probabilities = nullptr;
+  const float* attention = nullptr;
+};
+
+Pass run(Model& model, const Batch& b, std::vector<float>&) {
+  model.forward(b.images.data(), b.tokens, b.layout);
+  return {model.probabilities(), model.attention()};
+}
+
+Pass run(RecurrentModel& model, const Batch& b, std::vector<float>& rows) {
+  std::vector<std::vector<int>> instructions;
+  size_t first = 0;
+  for (int n : b.lengths) {
+    instructions.push_back(b.tokens[first]);
+    first += static_cast<size_t>(n);
+  }
+  model.forward(b.images.data(), instructions, b.lengths, b.layout);
+  const size_t gates = 64;  // one gate vector per episode, shown at each of its steps
+  rows.resize(static_cast<size_t>(b.size) * gates);
+  size_t row = 0;
+  for (size_t e = 0; e < b.lengths.size(); ++e)
+    for (int t = 0; t < b.lengths[e]; ++t, ++row)
+      std::copy_n(model.attention() + e * gates, gates, rows.data() + row * gates);
+  return {model.probabilities(), rows.data()};
+}
+
+template <class Net>
+PredictResult predict_with(const PredictOptions& o, const Checkpoint& ckpt, const TrainingData& data, Net& model,
+                           BatchPlan plan) {
   const int classes = model.config().actions;
-  const int gates = model.conv_shape(2).out_channels;
+  const int gates = 64;  // conv3's channels
   const uint64_t n = data.num_states();
+  std::vector<float> scratch;
 
   PredictResult result;
   result.states = n;
   result.shards = data.shards().size();
   result.model_kind = ckpt.model_kind;
+  const bool ga = ckpt.model_kind != model_kind_name(ModelKind::concat);
   size_t correct = 0;
   replace_file(o.out, [&](const std::string& temporary) {
     dataset::h5::File f = dataset::h5::File::create(temporary);
@@ -49,15 +73,13 @@ PredictResult predict(const PredictOptions& o) {
     f.create_int32("prediction", {n});
     f.create_int32("oracle_action", {n});
     // Reading overlaps the forward passes; HDF5 (built thread-safe) serialises the calls.
-    BatchPlan plan;
-    plan.states = data.all_states();
     plan.batch_size = o.batch;
     BatchStream stream(data, std::move(plan));
     Batch b;
     uint64_t first = 0;
     std::vector<int32_t> shard, row, prediction, oracle;
     while (stream.next(b)) {
-      model.forward(b.images.data(), b.tokens, b.layout);
+      const Pass pass = run(model, b, scratch);
       shard.resize(b.size);
       row.resize(b.size);
       prediction.resize(b.size);
@@ -65,12 +87,12 @@ PredictResult predict(const PredictOptions& o) {
       for (int i = 0; i < b.size; ++i) {
         shard[i] = static_cast<int32_t>(b.states[i].shard);
         row[i] = static_cast<int32_t>(b.states[i].row);
-        prediction[i] = argmax(model.probabilities() + static_cast<size_t>(i) * classes, classes);
+        prediction[i] = argmax(pass.probabilities + static_cast<size_t>(i) * classes, classes);
         oracle[i] = b.labels[i];
         correct += prediction[i] == oracle[i];
       }
-      f.write_float_rows("probabilities", first, b.size, model.probabilities());
-      if (ga) f.write_float_rows("attention", first, b.size, model.attention());
+      f.write_float_rows("probabilities", first, b.size, pass.probabilities);
+      if (ga) f.write_float_rows("attention", first, b.size, pass.attention);
       f.write_int32_rows("shard", first, b.size, shard.data());
       f.write_int32_rows("row", first, b.size, row.data());
       f.write_int32_rows("prediction", first, b.size, prediction.data());
@@ -95,6 +117,31 @@ PredictResult predict(const PredictOptions& o) {
     std::fprintf(stderr, "%spredict: %zu states from %zu shards, action accuracy %.4f -> %s\n", isatty(2) ? "\r\033[K" : "",
                  result.states, result.shards, result.accuracy, o.out.c_str());
   return result;
+}
+
+}  // namespace
+
+PredictResult predict(const PredictOptions& o) {
+  if (o.checkpoint.empty()) throw std::invalid_argument("no checkpoint given (--checkpoint)");
+  if (o.out.empty()) throw std::invalid_argument("no output file given (--out)");
+  if (o.batch < 1) throw std::invalid_argument("--batch must be at least 1");
+  if (o.threads < 0) throw std::invalid_argument("--threads must be at least 0 (0: every core)");
+  nn::set_threads(nn::threads_for(o.threads));
+
+  const Checkpoint ckpt = load_checkpoint(o.checkpoint);
+  TrainingData data(o.data);
+  require_image_size(o.checkpoint, ckpt, data.height(), data.width());
+  if (ckpt.model_kind == model_kind_name(ModelKind::ga_lstm)) {
+    // Episode by episode from each one's first step, so that the network has its memory.
+    RecurrentModel model(recurrent_config_of(o.checkpoint, ckpt));
+    load_parameters(o.checkpoint, ckpt, model);
+    return predict_with(o, ckpt, data, model, episode_plan(episodes_of(data, data.all_states()), o.batch, false, false, 0, 0));
+  }
+  Model model(model_config_of(o.checkpoint, ckpt));
+  load_parameters(o.checkpoint, ckpt, model);
+  BatchPlan plan;
+  plan.states = data.all_states();
+  return predict_with(o, ckpt, data, model, std::move(plan));
 }
 
 }  // namespace raygate::train

@@ -2,7 +2,9 @@
 // `raygate predict`: a checkpoint's policy on every state of a dataset, in dataset order
 // (shard by shard, row by row), written to one HDF5 file: probabilities [N,3] float32,
 // for GA the attention vector [N,64], and where each state came from (shard [N], row [N],
-// with the shard paths as a JSON attribute). Streams: memory is bounded by the batch.
+// with the shard paths as a JSON attribute). The recurrent network (ga-lstm) runs each
+// episode from its first step, its memory carried through, and its attention is its
+// episode's. Streams: memory is bounded by the batch.
 #include <cstdint>
 #include <string>
 #include <vector>

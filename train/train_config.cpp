@@ -80,6 +80,21 @@ TrainConfig TrainConfig::paper() {
   return c;
 }
 
+TrainConfig TrainConfig::whole_episodes() const {
+  TrainConfig c = *this;
+  c.relabel = 0;
+  c.frame_instructions = 1;
+  c.drop_repeats = false;
+  return c;
+}
+
+void TrainConfig::require_whole_episodes() const {
+  const std::string why = " it cuts episodes apart, and ga-lstm trains on whole episodes";
+  if (relabel != 0) throw SettingError("relabel", " must be 0:" + why);
+  if (frame_instructions != 1) throw SettingError("frame_instructions", " must be 1:" + why);
+  if (drop_repeats) throw SettingError("drop_repeats", " must be off:" + why);
+}
+
 void TrainConfig::validate() const {
   each_setting([&](const Setting& s, auto member) { check(s, this->*member); });
 }

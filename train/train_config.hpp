@@ -86,6 +86,12 @@ struct TrainConfig {
 
   // The paper's recipe: Huber loss at lr 7e-4, batch 32, 10 epochs, no augmentation.
   static TrainConfig paper();
+  // These settings without the per-state ones that cut an episode apart (relabel,
+  // frame_instructions, drop_repeats): what the recurrent network, which trains on whole
+  // episodes, takes. TrainConfig().whole_episodes() is its measured default.
+  TrainConfig whole_episodes() const;
+  // Throws SettingError naming the first per-state setting that is on.
+  void require_whole_episodes() const;
 
   // Throws SettingError naming the first setting out of its range.
   void validate() const;

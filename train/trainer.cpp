@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
@@ -16,9 +17,11 @@
 #include "train/batches.hpp"
 #include "train/checkpoint.hpp"
 #include "train/data_parallel.hpp"
+#include "train/episode_batches.hpp"
 #include "train/model_state.hpp"
 #include "train/nn/gemm.hpp"
 #include "train/nn/threads.hpp"
+#include "train/recurrent_model.hpp"
 #include "train/relabel.hpp"
 #include "train/repeats.hpp"
 
@@ -102,47 +105,8 @@ struct Validation {
   double loss = kNaN, accuracy = kNaN;
 };
 
-// Each rank validates its piece of every batch; the sums are the whole job's.
-Validation validate_model(Model& model, const TrainingData& data, const std::vector<StateRef>& states, int batch,
-                          LossKind loss_kind, bool prefetch, DataParallel& parallel) {
-  Validation v;
-  if (states.empty()) return v;
-  BatchPlan plan;
-  plan.states = states;
-  plan.batch_size = batch;
-  plan.prefetch = prefetch;
-  plan.part = mpi::job().rank;
-  plan.parts = mpi::job().size;
-  BatchStream stream(data, std::move(plan));
-  Batch b;
-  std::vector<float> scratch;
-  double loss_sum = 0;
-  size_t correct = 0;
-  const int classes = model.config().actions;
-  while (stream.next(b)) {
-    if (b.size == 0) continue;
-    model.forward(b.images.data(), b.tokens, b.layout);
-    scratch.resize(static_cast<size_t>(b.size) * classes);
-    const double l = loss_kind == LossKind::huber
-                         ? huber_loss(model.probabilities(), b.labels.data(), b.size, classes, scratch.data())
-                         : cross_entropy_loss(model.logits(), b.labels.data(), b.size, classes, scratch.data());
-    loss_sum += l * b.size;
-    const float* p = model.probabilities();
-    for (int i = 0; i < b.size; ++i) {
-      int best = 0;
-      for (int c = 1; c < classes; ++c)
-        if (p[i * classes + c] > p[i * classes + best]) best = c;
-      correct += best == b.labels[i];
-    }
-  }
-  std::vector<double> sums{loss_sum, static_cast<double>(correct)};
-  parallel.sum(sums);
-  v.loss = sums[0] / static_cast<double>(states.size());
-  v.accuracy = sums[1] / static_cast<double>(states.size());
-  return v;
-}
-
-bool all_finite(const Model& model) {
+template <class Net>
+bool all_finite(const Net& model) {
   for (const nn::Parameter<float>* p : model.parameters())
     for (float x : p->value)
       if (!std::isfinite(x)) return false;
@@ -182,6 +146,7 @@ uint64_t init_seed(uint64_t seed) {
 void TrainOptions::validate() const {
   require(!data.empty(), "no training data: give at least one dataset folder (--data)");
   config.validate();
+  if (is_recurrent(model)) config.require_whole_episodes();
   require(threads >= 0, "--threads must be at least 0 (0: every core)");
   require(!out.empty(), "no output checkpoint (--out)");
   require(resume.empty() || warm_start.empty(), "give --resume or --warm-start, not both");
@@ -242,6 +207,9 @@ struct Prepared {
   TrainingData data;
   DataSplit split;
   std::unique_ptr<Relabels> relabels;
+  // The recurrent network trains on whole episodes: the split's states grouped into them.
+  bool episodes = false;
+  std::vector<std::vector<StateRef>> train_episodes, validation_episodes;
 };
 
 // Step 1: the data, its split by episode, repeats left out, relabelled choices.
@@ -270,6 +238,11 @@ std::unique_ptr<Prepared> prepare_data(const TrainOptions& options, int threads,
                   duration_text(std::chrono::duration<double>(Clock::now() - t0).count()).c_str());
     progress.line(line);
   }
+  if (is_recurrent(options.model)) {
+    p->episodes = true;
+    p->train_episodes = episodes_of(data, split.train);
+    p->validation_episodes = episodes_of(data, split.validation);
+  }
   if (split.train.empty())
     throw std::invalid_argument("no training states: " + std::to_string(data.num_states()) + " states in " +
                                 std::to_string(data.num_episodes()) + " episodes, validation fraction " +
@@ -286,8 +259,65 @@ std::unique_ptr<Prepared> prepare_data(const TrainOptions& options, int threads,
   return p;
 }
 
+// A batch through the network: a feed-forward one sees each sample alone, the recurrent one
+// each episode of the batch from its first step.
+void forward(Model& model, const Batch& b) { model.forward(b.images.data(), b.tokens, b.layout, b.frame_of); }
+void forward(RecurrentModel& model, const Batch& b) {
+  std::vector<std::vector<int>> instructions;
+  size_t first = 0;
+  for (int n : b.lengths) {
+    instructions.push_back(b.tokens[first]);
+    first += static_cast<size_t>(n);
+  }
+  model.forward(b.images.data(), instructions, b.lengths, b.layout);
+}
+
+// Each rank validates its piece of every batch; the sums are the whole job's.
+template <class Net>
+Validation validate_model(Net& model, const Prepared& p, int batch, LossKind loss_kind, bool prefetch,
+                          DataParallel& parallel) {
+  Validation v;
+  const std::vector<StateRef>& states = p.split.validation;
+  if (states.empty()) return v;
+  BatchPlan plan;
+  if (p.episodes) plan = episode_plan(p.validation_episodes, batch, false, false, 0, 0);
+  else plan.states = states;
+  plan.batch_size = batch;
+  plan.prefetch = prefetch;
+  plan.part = mpi::job().rank;
+  plan.parts = mpi::job().size;
+  BatchStream stream(p.data, std::move(plan));
+  Batch b;
+  std::vector<float> scratch;
+  double loss_sum = 0;
+  size_t correct = 0;
+  const int classes = model.config().actions;
+  while (stream.next(b)) {
+    if (b.size == 0) continue;
+    forward(model, b);
+    scratch.resize(static_cast<size_t>(b.size) * classes);
+    const double l = loss_kind == LossKind::huber
+                         ? huber_loss(model.probabilities(), b.labels.data(), b.size, classes, scratch.data())
+                         : cross_entropy_loss(model.logits(), b.labels.data(), b.size, classes, scratch.data());
+    loss_sum += l * b.size;
+    const float* p = model.probabilities();
+    for (int i = 0; i < b.size; ++i) {
+      int best = 0;
+      for (int c = 1; c < classes; ++c)
+        if (p[i * classes + c] > p[i * classes + best]) best = c;
+      correct += best == b.labels[i];
+    }
+  }
+  std::vector<double> sums{loss_sum, static_cast<double>(correct)};
+  parallel.sum(sums);
+  v.loss = sums[0] / static_cast<double>(states.size());
+  v.accuracy = sums[1] / static_cast<double>(states.size());
+  return v;
+}
+
 // Step 2: weights and optimiser state from --resume or --warm-start; returns the epochs done.
-int restore(const TrainOptions& options, const TrainingData& data, Model& model, RMSProp<float>& optimiser,
+template <class Net>
+int restore(const TrainOptions& options, const TrainingData& data, Net& model, RMSProp<float>& optimiser,
             TrainResult& result) {
   auto check_fits = [&](const std::string& path, const Checkpoint& ckpt) {
     require_model_kind(path, ckpt, model_kind_name(options.model));
@@ -329,19 +359,24 @@ int restore(const TrainOptions& options, const TrainingData& data, Model& model,
 
 // Step 3: one epoch over the training states, in its seeded order; returns the mean loss and
 // the states seen.
+template <class Net>
 std::pair<double, size_t> train_epoch(const TrainOptions& options, const Prepared& p, int epoch, int batch,
-                                      Model& model, RMSProp<float>& optimiser, DataParallel& parallel,
+                                      Net& model, RMSProp<float>& optimiser, DataParallel& parallel,
                                       Progress& progress) {
   const TrainConfig& c = options.config;
   const size_t states = p.split.train.size();
   const auto t0 = Clock::now();
   BatchPlan plan;
-  plan.states = shuffled(p.split.train, options.seed, epoch);
+  if (p.episodes) {
+    plan = episode_plan(p.train_episodes, batch, true, c.mirror, options.seed, epoch);
+  } else {
+    plan.states = shuffled(p.split.train, options.seed, epoch);
+    if (c.mirror) plan.mirrored = mirror_plan(states, options.seed, epoch);
+  }
   plan.batch_size = batch;
   plan.prefetch = options.prefetch;
   plan.part = mpi::job().rank;
   plan.parts = mpi::job().size;
-  if (c.mirror) plan.mirrored = mirror_plan(states, options.seed, epoch);
   if (p.relabels) {
     plan.relabels = p.relabels.get();
     plan.relabel_choice = relabel_plan(*p.relabels, plan.states, c.relabel, options.seed, epoch);
@@ -358,10 +393,11 @@ std::pair<double, size_t> train_epoch(const TrainOptions& options, const Prepare
     model.zero_grad();
     double loss = 0;  // this rank's piece's mean (a piece may be empty)
     if (b.size > 0) {
-      model.forward(b.images.data(), b.tokens, b.layout, b.frame_of);
+      forward(model, b);
       loss = model.backward(b.labels.data(), c.loss);
     }
-    if (options.on_batch) options.on_batch(epoch + 1, i, loss, model);
+    if constexpr (std::is_same_v<Net, Model>)
+      if (options.on_batch) options.on_batch(epoch + 1, i, loss, model);
     if (parallel.active()) {  // the whole batch's gradient and loss, on every rank
       parallel.sum_gradients(b.size, b.whole_size);
       std::vector<double> sums{loss * b.size};
@@ -407,10 +443,30 @@ std::string epoch_line(const EpochReport& r, int epochs, bool validated) {
   return line + std::string(share);
 }
 
-}  // namespace
 
-TrainResult train(const TrainOptions& options) {
-  options.validate();
+// A freshly initialised network for the data's frames.
+template <class Net>
+std::unique_ptr<Net> new_network(const TrainOptions& options, const TrainingData& data);
+template <>
+std::unique_ptr<Model> new_network(const TrainOptions& options, const TrainingData& data) {
+  ModelConfig mc;
+  mc.kind = options.model;
+  mc.height = data.height();
+  mc.width = data.width();
+  mc.vocabulary = static_cast<int>(model_vocabulary().size());
+  return std::make_unique<Model>(mc, init_seed(options.seed));
+}
+template <>
+std::unique_ptr<RecurrentModel> new_network(const TrainOptions& options, const TrainingData& data) {
+  RecurrentConfig rc;
+  rc.height = data.height();
+  rc.width = data.width();
+  rc.vocabulary = static_cast<int>(model_vocabulary().size());
+  return std::make_unique<RecurrentModel>(rc, init_seed(options.seed));
+}
+
+template <class Net>
+TrainResult train_network(const TrainOptions& options) {
   const TrainConfig& c = options.config;
   const int threads = nn::threads_for(options.threads);
   nn::set_threads(threads);
@@ -421,13 +477,9 @@ TrainResult train(const TrainOptions& options) {
   const TrainingData& data = prepared->data;
   const DataSplit& split = prepared->split;
 
-  ModelConfig mc;
-  mc.kind = options.model;
-  mc.height = data.height();
-  mc.width = data.width();
-  mc.vocabulary = static_cast<int>(model_vocabulary().size());
-  Model model(mc, init_seed(options.seed));
-  DataParallel parallel(model);
+  const std::unique_ptr<Net> network = new_network<Net>(options, data);
+  Net& model = *network;
+  DataParallel parallel(model.parameters());
   // Every rank must train the same run on the same data (a folder that is not shared
   // could hold other shards on another machine).
   parallel.require_same_options(options.to_json() + data_signature(data).dump());
@@ -476,7 +528,7 @@ TrainResult train(const TrainOptions& options) {
     const auto [loss, samples] = train_epoch(options, *prepared, epoch, batch, model, optimiser, parallel, progress);
     report.train_loss = loss;
     report.samples_per_second = samples / std::max(std::chrono::duration<double>(Clock::now() - t0).count(), 1e-9);
-    const Validation v = validate_model(model, data, split.validation, batch, c.loss, options.prefetch, parallel);
+    const Validation v = validate_model(model, *prepared, batch, c.loss, options.prefetch, parallel);
     parallel.require_same_weights(optimiser, epoch + 1);
     report.val_loss = v.loss;
     report.val_accuracy = v.accuracy;
@@ -491,6 +543,13 @@ TrainResult train(const TrainOptions& options) {
   result.ranks = job.size;
   mpi::barrier();  // rank 0's last checkpoint is in place before any rank goes on
   return result;
+}
+
+}  // namespace
+
+TrainResult train(const TrainOptions& options) {
+  options.validate();
+  return is_recurrent(options.model) ? train_network<RecurrentModel>(options) : train_network<Model>(options);
 }
 
 }  // namespace raygate::train
