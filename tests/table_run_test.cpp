@@ -417,6 +417,32 @@ TEST(TableRunTest, CellTrainsOnlyTheNamedCell) {
   fs::remove_all(dir);
 }
 
+// A preset's ga-lstm cell: trained on whole episodes (the per-state settings off), its
+// DAgger rounds and evaluation acting with the network's memory, and compared with the
+// paper's A3C GA agent.
+TEST(TableRunTest, ARecurrentCellRunsWithItsMemoryBesideThePapersA3C) {
+  const fs::path dir = make_scratch_folder("table_recurrent");
+  nlohmann::json preset = kTinyPreset;
+  preset["models"] = {"ga-lstm"};
+  preset["algos"] = {"dagger"};
+  preset["actions"] = "sample";
+  std::ofstream(dir / "tiny.json") << preset.dump();
+  const fs::path out = dir / "results";
+  auto [code, printed, err] = run_command(dir, "recurrent", table_command(dir, out, "--threads 1"));
+  ASSERT_EQ(code, 0) << err;
+  const nlohmann::json record =
+      nlohmann::json::parse(std::ifstream(out / "cells" / "dagger-ga-lstm-easy" / "result.json"));
+  const nlohmann::json& settings = record["options"]["train"];
+  EXPECT_EQ(settings["relabel"], 0) << settings;
+  EXPECT_EQ(settings["frame_instructions"], 1) << settings;
+  EXPECT_EQ(settings["drop_repeats"], false) << settings;
+  EXPECT_EQ(train::load_checkpoint_header((out / "cells" / "dagger-ga-lstm-easy" / "round-2.h5").string()).model_kind,
+            "ga-lstm");
+  EXPECT_NE(printed.find("| DAgger GA-LSTM | 0."), std::string::npos) << printed;
+  EXPECT_NE(printed.find("1.00 / 0.81"), std::string::npos) << printed;  // the paper's A3C GA, easy
+  fs::remove_all(dir);
+}
+
 // --cell-index K (a Slurm array task's index) trains the preset's K-th cell alone.
 TEST(TableRunTest, CellIndexTrainsThePresetsKthCell) {
   const fs::path dir = tiny_folder("table_cell_index");

@@ -48,4 +48,14 @@ BatchPlan episode_plan(const std::vector<std::vector<StateRef>>& episodes, int b
   return plan;
 }
 
+std::vector<std::vector<int>> episode_instructions(const Batch& b) {
+  std::vector<std::vector<int>> out;
+  size_t first = 0;
+  for (int n : b.lengths) {
+    out.push_back(b.tokens.at(first));
+    first += static_cast<size_t>(n);
+  }
+  return out;
+}
+
 }  // namespace raygate::train

@@ -21,4 +21,8 @@ std::vector<std::vector<StateRef>> episodes_of(const TrainingData& data, const s
 BatchPlan episode_plan(const std::vector<std::vector<StateRef>>& episodes, int batch, bool shuffle, bool mirror,
                        uint64_t seed, int epoch);
 
+// The instruction of each episode of a whole-episode batch (Batch::lengths): its first
+// state's tokens, one list per episode, as RecurrentNetwork::forward takes them.
+std::vector<std::vector<int>> episode_instructions(const Batch& b);
+
 }  // namespace raygate::train

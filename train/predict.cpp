@@ -34,13 +34,7 @@ Pass run(Model& model, const Batch& b, std::vector<float>&) {
 }
 
 Pass run(RecurrentModel& model, const Batch& b, std::vector<float>& rows) {
-  std::vector<std::vector<int>> instructions;
-  size_t first = 0;
-  for (int n : b.lengths) {
-    instructions.push_back(b.tokens[first]);
-    first += static_cast<size_t>(n);
-  }
-  model.forward(b.images.data(), instructions, b.lengths, b.layout);
+  model.forward(b.images.data(), episode_instructions(b), b.lengths, b.layout);
   const size_t gates = 64;  // one gate vector per episode, shown at each of its steps
   rows.resize(static_cast<size_t>(b.size) * gates);
   size_t row = 0;

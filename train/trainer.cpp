@@ -263,13 +263,7 @@ std::unique_ptr<Prepared> prepare_data(const TrainOptions& options, int threads,
 // each episode of the batch from its first step.
 void forward(Model& model, const Batch& b) { model.forward(b.images.data(), b.tokens, b.layout, b.frame_of); }
 void forward(RecurrentModel& model, const Batch& b) {
-  std::vector<std::vector<int>> instructions;
-  size_t first = 0;
-  for (int n : b.lengths) {
-    instructions.push_back(b.tokens[first]);
-    first += static_cast<size_t>(n);
-  }
-  model.forward(b.images.data(), instructions, b.lengths, b.layout);
+  model.forward(b.images.data(), episode_instructions(b), b.lengths, b.layout);
 }
 
 // Each rank validates its piece of every batch; the sums are the whole job's.
@@ -300,11 +294,11 @@ Validation validate_model(Net& model, const Prepared& p, int batch, LossKind los
                          ? huber_loss(model.probabilities(), b.labels.data(), b.size, classes, scratch.data())
                          : cross_entropy_loss(model.logits(), b.labels.data(), b.size, classes, scratch.data());
     loss_sum += l * b.size;
-    const float* p = model.probabilities();
+    const float* probabilities = model.probabilities();
     for (int i = 0; i < b.size; ++i) {
       int best = 0;
       for (int c = 1; c < classes; ++c)
-        if (p[i * classes + c] > p[i * classes + best]) best = c;
+        if (probabilities[i * classes + c] > probabilities[i * classes + best]) best = c;
       correct += best == b.labels[i];
     }
   }
@@ -357,8 +351,8 @@ int restore(const TrainOptions& options, const TrainingData& data, Net& model, R
   return 0;
 }
 
-// Step 3: one epoch over the training states, in its seeded order; returns the mean loss and
-// the states seen.
+// Step 3: one epoch over the training states (the recurrent network's: whole episodes), in
+// its seeded order; returns the mean loss and the states seen.
 template <class Net>
 std::pair<double, size_t> train_epoch(const TrainOptions& options, const Prepared& p, int epoch, int batch,
                                       Net& model, RMSProp<float>& optimiser, DataParallel& parallel,
@@ -442,7 +436,6 @@ std::string epoch_line(const EpochReport& r, int epochs, bool validated) {
                 100 * r.allreduce_seconds / seconds, 100 * r.wait_seconds / seconds);
   return line + std::string(share);
 }
-
 
 // A freshly initialised network for the data's frames.
 template <class Net>

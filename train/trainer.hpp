@@ -1,6 +1,7 @@
 #pragma once
-// The offline trainer: shards -> shuffled minibatches -> model -> loss -> RMSProp, with a
-// validation pass and a checkpoint at the end of every epoch. A library call, so that
+// The offline trainer: shards -> shuffled minibatches (whole episodes for the recurrent
+// network) -> model -> loss -> RMSProp, with a validation pass and a checkpoint at the end
+// of every epoch. A library call, so that
 // `raygate train` and the DAgger loop (every round, over all shards so far, optionally
 // warm-started from the previous round) share it. Same options and thread count -> the
 // same bytes; --resume continues to exactly the weights an uninterrupted run reaches.
@@ -29,8 +30,8 @@ struct TrainOptions {
   bool progress = true;      // progress lines on stderr
   bool prefetch = true;      // read the next batch while computing this one
   // Called after each training batch's backward, before the loss check and the update
-  // (1-based epoch, 0-based batch). Tests use it to inject faults (e.g. a NaN weight); not
-  // part of the recorded config.
+  // (1-based epoch, 0-based batch), for the feed-forward networks. Tests use it to inject
+  // faults (e.g. a NaN weight); not part of the recorded config.
   std::function<void(int epoch, size_t batch, double loss, Model& model)> on_batch;
 
   // Throws std::invalid_argument (SettingError for a setting) naming the first bad option.
