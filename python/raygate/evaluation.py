@@ -10,15 +10,35 @@ from .env import MODES, SPLITS, _choice, _run_seed, env_config, eval_stream
 
 
 def torch_policy(net):
-    """A policy from a RaygateNet: batch of observations -> probabilities [B, 3]."""
+    """A policy from a RaygateNet: batch of observations -> probabilities [B, 3]. A
+    RaygateRecurrentNet keeps each row's (h, c) from one call to the next and starts it anew
+    where obs["steps"] is 0 (a game's first step), as raygate's learned policy does."""
     import torch
     from .network import frames_to_input
 
-    def policy(obs):
+    if getattr(net, "kind", None) != "ga-lstm":
+        def policy(obs):
+            with torch.no_grad():
+                probabilities, _ = net(frames_to_input(obs["image"]), obs["tokens"])
+            return probabilities.numpy()
+        return policy
+
+    memory = {}
+
+    def recurrent_policy(obs):
+        steps = torch.as_tensor(np.asarray(obs["steps"]), dtype=torch.long)
+        state = memory.get("state")
+        if state is not None and state[0].shape[0] != len(steps):  # another batch of games
+            if bool((steps != 0).any()):
+                raise ValueError("a recurrent policy must see every step of its games, from their first")
+            state = None
+        if state is not None:
+            fresh = (steps == 0)[:, None]
+            state = tuple(torch.where(fresh, torch.zeros_like(s), s) for s in state)
         with torch.no_grad():
-            probabilities, _ = net(frames_to_input(obs["image"]), obs["tokens"])
+            probabilities, _, memory["state"] = net.step(frames_to_input(obs["image"]), obs["tokens"], steps, state)
         return probabilities.numpy()
-    return policy
+    return recurrent_policy
 
 
 def choose(probabilities: np.ndarray, episode_seeds, steps, actions: str) -> np.ndarray:
@@ -34,8 +54,10 @@ def evaluate(policy, mode: str, split: str = "train", episodes: int = 500, seed:
     """Runs `policy` on episodes 0..episodes-1 of the evaluation stream for (split, seed):
     the maps of `raygate eval --mode MODE --split SPLIT --episodes N --seed SEED`.
 
-    policy: a RaygateNet, or a callable mapping a batch of observations {"image": uint8
-    [B,H,W,3], "instruction": B strings, "tokens": B int arrays} to probabilities [B, 3].
+    policy: a RaygateNet or RaygateRecurrentNet, or a callable mapping a batch of observations
+    {"image": uint8 [B,H,W,3], "instruction": B strings, "tokens": B int arrays, "steps": [B]
+    each game's step index (0 at its first)} to probabilities [B, 3]; row i is game i of its
+    batch of `batch` games throughout, so a policy with memory can keep it by row.
     actions: "sample" (drawn with the CLI's coin of episode seed and step) or "greedy".
     Returns a dict with raygate eval's keys (accuracy, ci_low, ci_high, episodes,
     mean_length, wrong_object_rate, timeout_rate, mode, split) plus successes,
@@ -59,7 +81,8 @@ def evaluate(policy, mode: str, split: str = "train", episodes: int = 500, seed:
         done = np.zeros(n, dtype=bool)
         result = [None] * n
         while not done.all():
-            obs = {"image": out["image"], "instruction": out["instruction"], "tokens": out["tokens"]}
+            obs = {"image": out["image"], "instruction": out["instruction"], "tokens": out["tokens"],
+                   "steps": out["steps"]}
             probabilities = np.asarray(policy(obs))
             if probabilities.shape != (n, 3):
                 raise ValueError(f"policy returned shape {probabilities.shape}, expected ({n}, 3)")

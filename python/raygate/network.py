@@ -1,6 +1,6 @@
-"""The PyTorch module equivalent to raygate's networks (docs/model.md, docs/checkpoint.md):
-conv stack, GRU instruction encoder, then Gated-Attention or concatenation. Its state_dict
-names and shapes are a raygate checkpoint's. Imports only torch, so scripts/load_checkpoint.py
+"""The PyTorch modules equivalent to raygate's networks (docs/model.md, docs/checkpoint.md):
+conv stack, GRU instruction encoder, then Gated-Attention or concatenation, or the recurrent
+Gated-Attention network. Their state_dict names and shapes are a raygate checkpoint's. Imports only torch, so scripts/load_checkpoint.py
 can load this file without the built extension."""
 from __future__ import annotations
 
@@ -74,3 +74,53 @@ def frames_to_input(images) -> torch.Tensor:
     """uint8 frames [B,H,W,3] (numpy or torch) -> float [B,3,H,W] in [0,1], as raygate scales them."""
     x = torch.as_tensor(images)
     return x.permute(0, 3, 1, 2).float() * (1.0 / 255.0)
+
+
+class RaygateRecurrentNet(nn.Module):
+    """kind "ga-lstm": the paper's recurrent Gated-Attention network after the authors'
+    A3C_LSTM_GA module without its value head (docs/model.md): the same convolutions, GRU and
+    gated attention as RaygateNet's "ga", then linear (ReLU), an LSTMCell whose (h, c) starts
+    at zero at each episode's first step, the step index's embedding beside h, and
+    actor_linear. Its state_dict is a ga-lstm checkpoint's."""
+
+    def __init__(self, vocabulary: int = 17, height: int = 168, width: int = 300, embedding: int = 32,
+                 hidden: int = 256, linear: int = 256, lstm: int = 256, time_embedding: int = 32,
+                 max_steps: int = 30, actions: int = 3):
+        super().__init__()
+        self.kind, self.height, self.width = "ga-lstm", height, width
+        self.conv1 = nn.Conv2d(3, 128, 8, stride=4)
+        self.conv2 = nn.Conv2d(128, 64, 4, stride=2)
+        self.conv3 = nn.Conv2d(64, 64, 4, stride=2)
+        self.embedding = nn.Embedding(vocabulary, embedding)
+        self.gru = nn.GRU(embedding, hidden, batch_first=True)
+        with torch.no_grad():
+            probe = self.features(torch.zeros(1, 3, height, width))
+        channels, positions = probe.shape[1], probe.shape[2] * probe.shape[3]
+        self.attention = nn.Linear(hidden, channels)
+        self.time_emb_layer = nn.Embedding(max_steps + 1, time_embedding)
+        self.linear = nn.Linear(channels * positions, linear)
+        self.lstm = nn.LSTMCell(linear, lstm)
+        self.actor_linear = nn.Linear(lstm + time_embedding, actions)
+
+    features = RaygateNet.features
+    instruction = RaygateNet.instruction
+
+    def step(self, images: torch.Tensor, tokens, steps, state=None):
+        """One step of B episodes: images [B,3,H,W] in [0,1], tokens B instructions, steps [B]
+        each episode's step index, state (h, c) [B, lstm] each from the previous step (None:
+        zero, an episode's start). -> (probabilities [B,actions], attention [B,64], (h, c))."""
+        steps = torch.as_tensor(steps, dtype=torch.long)
+        attention = torch.sigmoid(self.attention(self.instruction(tokens)))
+        x = (self.features(images) * attention[:, :, None, None]).flatten(1)
+        h, c = self.lstm(torch.relu(self.linear(x)), state)
+        logits = self.actor_linear(torch.cat([h, self.time_emb_layer(steps)], dim=1))
+        return torch.softmax(logits, dim=1), attention, (h, c)
+
+    def forward(self, images: torch.Tensor, tokens):
+        """One whole episode: images [T,3,H,W] (its steps in order), tokens its instruction ->
+        (probabilities [T,actions], attention [1,64])."""
+        state, rows = None, []
+        for t in range(images.shape[0]):
+            p, attention, state = self.step(images[t:t + 1], [tokens], [t], state)
+            rows.append(p)
+        return torch.cat(rows), attention

@@ -19,22 +19,35 @@ void write_checkpoint(const std::string& path, const std::string& kind, int heig
                       const py::dict& sizes, const std::vector<std::pair<std::string, FloatArray>>& tensors,
                       int epoch, const std::string& train_config_json) {
   as_value_error([&] {
+    const train::ModelKind model_kind = train::parse_model_kind(kind);
+    auto take = [&](std::initializer_list<std::pair<const char*, int*>> fields) {
+      for (auto [key, field] : fields)
+        if (sizes.contains(key)) *field = sizes[key].cast<int>();
+    };
     train::ModelConfig m;
-    m.kind = train::parse_model_kind(kind);
-    m.height = height;
-    m.width = width;
-    m.vocabulary = static_cast<int>(train::model_vocabulary().size());
-    for (auto [key, field] : {std::pair{"embedding", &m.embedding}, {"hidden", &m.hidden}, {"fc", &m.fc},
-                              {"actions", &m.actions}})
-      if (sizes.contains(key)) *field = sizes[key].cast<int>();
-    m.validate();
+    train::RecurrentConfig r;
+    if (train::is_recurrent(model_kind)) {
+      r.height = height;
+      r.width = width;
+      r.vocabulary = static_cast<int>(train::model_vocabulary().size());
+      take({{"embedding", &r.embedding}, {"hidden", &r.hidden}, {"linear", &r.linear}, {"lstm", &r.lstm},
+            {"time_embedding", &r.time_embedding}, {"max_steps", &r.max_steps}, {"actions", &r.actions}});
+      r.validate();
+    } else {
+      m.kind = model_kind;
+      m.height = height;
+      m.width = width;
+      m.vocabulary = static_cast<int>(train::model_vocabulary().size());
+      take({{"embedding", &m.embedding}, {"hidden", &m.hidden}, {"fc", &m.fc}, {"actions", &m.actions}});
+      m.validate();
+    }
     train::Checkpoint c;
-    c.model_kind = train::model_kind_name(m.kind);
+    c.model_kind = train::model_kind_name(model_kind);
     c.vocabulary = train::model_vocabulary();
     c.height = height;
     c.width = width;
     c.epoch = epoch;
-    c.model_config_json = m.to_json();
+    c.model_config_json = train::is_recurrent(model_kind) ? r.to_json() : m.to_json();
     c.train_config_json = train_config_json;
     c.tool_version = RAYGATE_VERSION;
     for (const auto& [name, a] : tensors) {
@@ -43,8 +56,14 @@ void write_checkpoint(const std::string& path, const std::string& kind, int heig
       t.values.assign(a.data(), a.data() + a.size());
       c.parameters.push_back(std::move(t));
     }
-    train::Model model(m);  // the network the CLI will build: every name and shape must fit it
-    train::load_parameters(path, c, model);
+    // The network the CLI will build: every name and shape must fit it.
+    if (train::is_recurrent(model_kind)) {
+      train::RecurrentModel model(r);
+      train::load_parameters(path, c, model);
+    } else {
+      train::Model model(m);
+      train::load_parameters(path, c, model);
+    }
     train::save_checkpoint(path, c);
     return 0;
   });
@@ -54,7 +73,14 @@ void write_checkpoint(const std::string& path, const std::string& kind, int heig
 
 void bind_checkpoint(py::module_& m) {
   m.def(
-      "check_checkpoint", [](const std::string& path) { as_value_error([&] { return train::load_model(path) != nullptr; }); },
+      "check_checkpoint",
+      [](const std::string& path) {
+        as_value_error([&] {
+          if (train::load_checkpoint_header(path).model_kind == train::model_kind_name(train::ModelKind::ga_lstm))
+            return train::load_recurrent_model(path) != nullptr;
+          return train::load_model(path) != nullptr;
+        });
+      },
       py::arg("path"), "Loads the checkpoint as the CLI does; ValueError naming the file when it cannot");
   m.def("write_checkpoint", &write_checkpoint, py::arg("path"), py::arg("kind"), py::arg("height"), py::arg("width"),
         py::arg("sizes"), py::arg("tensors"), py::arg("epoch"), py::arg("train_config_json"),
