@@ -96,7 +96,7 @@ int main(int argc, char** argv) {
   root.set_version_flag("--version", std::string("raygate ") + RAYGATE_VERSION);
   root.require_subcommand(1);
   for (auto& [name, setup] : raygate::app::registry()) setup(root);
-  const raygate::mpi::Job& job = raygate::mpi::job();
+  const raygate::mpi::Job& job = raygate::mpi::world();  // a failing rank is named by its place in the whole job
   // Under mpirun a failing rank stops every rank (MPI_Abort), and its line names it.
   const std::string who = job.parallel() ? "rank " + std::to_string(job.rank) + " of " + std::to_string(job.size) + ": " : "";
   const auto fail = [&](int code) {
