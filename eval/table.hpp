@@ -54,9 +54,10 @@ struct CellResult {
   // kernel and thread count (training is bitwise reproducible for a fixed pair) and when it
   // finished (UTC, e.g. 2026-12-18T05:40Z). Empty for cells of earlier versions.
   std::string gemm;
-  int threads = 0;
+  int threads = 0;  // per rank
   std::string finished;
   uint64_t seed = 0;  // the run and evaluation seed
+  int ranks = 1;      // > 1: trained data-parallel by that many ranks (mpirun), within float rounding of one
 };
 nlohmann::json to_json(const CellResult& c);
 CellResult cell_from_json(const nlohmann::json& j);
@@ -137,6 +138,18 @@ struct TableRunOptions {
 };
 
 TableResult run_table(const TableRunOptions& options);
+
+// The BC cell whose round 1 DAgger cell `cell` copies (train/dagger.hpp, first_round_from)
+// when that has finished it; "" for a BC cell or a preset without BC.
+std::string first_round_source(const ExperimentConfig& c, const std::string& cell);
+
+// One cell as run_table trains it: its run (resumed from its last round), then evaluated and
+// recorded in cells/<name>/result.json. Under an mpi::Group of several ranks they train it
+// data-parallel and the group's rank 0 alone evaluates and records it; the others return
+// nullopt. `by` is added to its first progress line ("" in one process). copy_first_round:
+// whether a DAgger cell may copy its BC cell's round 1 (first_round_source).
+std::optional<CellResult> train_cell(const TableRunOptions& options, const std::string& cell, const std::string& by,
+                                     bool copy_first_round);
 
 // What run_table says of a cell it does not train, after the cell's label; run_table_jobs
 // leaves these lines of a cell's process out, since they are about the other cells.

@@ -33,6 +33,7 @@ json to_json(const CellResult& c) {
   if (c.greedy_zsl.episodes > 0) j["greedy_zsl"] = to_json(c.greedy_zsl);
   if (auto p = paper_number(c.algo, c.model, c.mode)) j["paper"] = {{"mt", p->mt}, {"zsl", p->zsl}};
   if (!c.gemm.empty()) j["ran"] = {{"gemm", c.gemm}, {"threads", c.threads}, {"finished", c.finished}};
+  if (!c.gemm.empty() && c.ranks > 1) j["ran"]["ranks"] = c.ranks;  // one process's records stay as they were
   return j;
 }
 
@@ -54,6 +55,7 @@ CellResult cell_from_json(const json& j) {
     c.gemm = ran.value("gemm", std::string());
     c.threads = ran.value("threads", 0);
     c.finished = ran.value("finished", std::string());
+    c.ranks = ran.value("ranks", 1);
   }
   return c;
 }

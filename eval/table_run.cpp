@@ -10,6 +10,7 @@
 
 #include "base/atomic_file.hpp"
 #include "base/error_text.hpp"
+#include "base/mpi_job.hpp"
 #include "eval/accuracy.hpp"
 #include "eval/checkpoint_accuracy.hpp"
 #include "eval/table.hpp"
@@ -166,6 +167,119 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   return o;
 }
 
+namespace {
+
+// A cell of the grid with everything its run and record need.
+struct CellPlan {
+  ExperimentConfig cs;  // the preset at the cell's seed: its run, its evaluation maps and its record's key
+  std::string algo, model, mode, name, label;
+  fs::path run_dir;
+  train::DaggerOptions dagger;
+};
+
+CellPlan plan_cell(const TableRunOptions& options, const std::vector<CellSpec>& grid, size_t k) {
+  const ExperimentConfig& c = options.config;
+  CellPlan p{c.at_seed(grid[k].seed), grid[k].algo, grid[k].model, grid[k].mode, "", "", {}, {}};
+  p.name = cell_name(c, p.algo, p.model, p.mode, p.cs.seed);
+  p.run_dir = fs::path(options.out_dir) / "cells" / p.name;
+  p.label = "cell " + std::to_string(k + 1) + "/" + std::to_string(grid.size()) + " " + row_name(p.algo, p.model) +
+            " " + p.mode + (c.cell_seeds().size() > 1 ? " seed " + std::to_string(p.cs.seed) : "");
+  p.dagger = cell_options(p.cs, p.algo, p.model, p.mode, p.run_dir.string(), options.threads, options.progress);
+  const std::string bc = first_round_source(c, p.name);
+  if (!bc.empty()) p.dagger.first_round_from = (fs::path(options.out_dir) / "cells" / bc).string();
+  return p;
+}
+
+// Trains the planned cell (resuming its run), evaluates it and records its result.json, at
+// rank 0 of job() alone: the other ranks of a group trained with it and return nullopt.
+std::optional<CellResult> train_planned(const TableRunOptions& options, const CellPlan& p, const std::string& by) {
+  const ExperimentConfig& c = options.config;
+  const bool writer = mpi::job().rank == 0;
+  const bool progress = options.progress && writer;
+  say(progress, p.label + ": " + std::to_string(p.dagger.rounds) + " rounds of " +
+                    std::to_string(p.dagger.episodes_per_round) + " episodes, " +
+                    std::to_string(p.dagger.train.epochs) + " epochs each" + (by.empty() ? "" : ", " + by));
+  train::RoundEvaluator curve;
+  if (c.curve_eval_episodes > 0)
+    curve = [&](const std::string& checkpoint, int) {
+      CheckpointEval e;
+      e.env = c.env;
+      e.mode = parse_mode(p.mode);
+      e.split = Split::Train;
+      e.episodes = static_cast<uint64_t>(c.curve_eval_episodes);
+      e.seed = p.cs.seed;
+      e.threads = options.threads;
+      return evaluate_checkpoint(checkpoint, e).to_json();
+    };
+  const train::DaggerResult run = train::run_dagger(p.dagger, curve);
+  if (!writer) return std::nullopt;  // rank 0 of the group evaluates and records the cell
+
+  const auto eval_start = Clock::now();
+  CheckpointEval e;
+  e.env = c.env;
+  e.mode = parse_mode(p.mode);
+  e.episodes = static_cast<uint64_t>(c.eval_episodes);
+  e.seed = p.cs.seed;
+  e.threads = options.threads;
+  CellResult cell;
+  cell.algo = p.algo;
+  cell.model = p.model;
+  cell.mode = p.mode;
+  cell.seed = p.cs.seed;
+  // The learning curve above is always greedy; the final scores use the preset's rule,
+  // and with sampling the greedy scores on the same maps as well.
+  e.actions = train::parse_action_choice(c.actions);
+  e.split = Split::Train;
+  cell.mt = score_of(evaluate_checkpoint(run.final_checkpoint, e));
+  e.split = Split::Test;
+  cell.zsl = score_of(evaluate_checkpoint(run.final_checkpoint, e));
+  if (e.actions != train::ActionChoice::greedy) {
+    e.actions = train::ActionChoice::greedy;
+    e.split = Split::Train;
+    cell.greedy_mt = score_of(evaluate_checkpoint(run.final_checkpoint, e));
+    e.split = Split::Test;
+    cell.greedy_zsl = score_of(evaluate_checkpoint(run.final_checkpoint, e));
+  }
+  for (const train::RoundRecord& r : run.rounds) {
+    if (r.eval.is_object() && r.eval.contains("accuracy")) cell.curve.push_back(r.eval["accuracy"].get<double>());
+    cell.wall_seconds += r.seconds;
+  }
+  cell.wall_seconds += since(eval_start);
+  cell.run_dir = fs::relative(p.run_dir, options.out_dir).string();
+  cell.gemm = train::nn::gemm_backend_name(train::nn::gemm_backend());
+  cell.threads = train::nn::threads_for(options.threads);
+  cell.ranks = mpi::job().size;
+  cell.finished = utc_minute();
+  write_json(p.run_dir / "result.json", {{"schema", train::kRecordSchema}, {"key", eval_key(p.cs, p.cs.env)},
+                                         {"options", p.dagger.to_json()}, {"cell", to_json(cell)}});
+  say(progress, p.label + ": MT " + std::to_string(cell.mt.accuracy).substr(0, 5) + ", ZSL " +
+                    std::to_string(cell.zsl.accuracy).substr(0, 5) + " (" +
+                    std::to_string(static_cast<int>(cell.wall_seconds)) + " s)");
+  return cell;
+}
+
+}  // namespace
+
+std::string first_round_source(const ExperimentConfig& c, const std::string& cell) {
+  if (!std::count(c.algos.begin(), c.algos.end(), "bc")) return "";
+  for (const CellSpec& s : cell_grid(c))
+    if (s.algo == "dagger" && cell_name(c, s.algo, s.model, s.mode, s.seed) == cell)
+      return cell_name(c, "bc", s.model, s.mode, s.seed);
+  return "";
+}
+
+std::optional<CellResult> train_cell(const TableRunOptions& options, const std::string& cell, const std::string& by,
+                                     bool copy_first_round) {
+  const std::vector<CellSpec> grid = cell_grid(options.config);
+  const std::vector<std::string> names = cell_names(options.config);
+  const size_t k = static_cast<size_t>(std::find(names.begin(), names.end(), cell_folder(options.config, cell)) -
+                                       names.begin());
+  fs::create_directories(fs::path(options.out_dir) / "cells");
+  CellPlan p = plan_cell(options, grid, k);
+  if (!copy_first_round) p.dagger.first_round_from.clear();
+  return train_planned(options, p, by);
+}
+
 TableResult run_table(const TableRunOptions& options) {
   const ExperimentConfig& c = options.config;
   c.validate();
@@ -219,101 +333,28 @@ TableResult run_table(const TableRunOptions& options) {
 
   // The cells, seed by seed, mode by mode, in the paper's row order.
   const std::vector<CellSpec> grid = cell_grid(c);
-  const bool several_seeds = t.seeds.size() > 1;
-
   for (size_t k = 0; k < grid.size(); ++k) {
-    const std::string algo = grid[k].algo, model = grid[k].model, mode = grid[k].mode;
-    // The preset at this cell's seed: its run, its evaluation maps and its record's key.
-    const ExperimentConfig cs = c.at_seed(grid[k].seed);
-    const std::string name = cell_name(c, algo, model, mode, cs.seed);
-    const fs::path run_dir = fs::path(options.out_dir) / "cells" / name;
-    const fs::path result_file = run_dir / "result.json";
-    const std::string label = "cell " + std::to_string(k + 1) + "/" + std::to_string(grid.size()) + " " +
-                              row_name(algo, model) + " " + mode +
-                              (several_seeds ? " seed " + std::to_string(cs.seed) : "");
-    auto cached = read_json_if(result_file);
-    train::DaggerOptions dagger =
-        cell_options(cs, algo, model, mode, run_dir.string(), options.threads, options.progress);
-    // The BC cell of the same model, mode and seed ran first (grid order); its round 1 is this one's.
-    if (algo == "dagger" && std::count(c.algos.begin(), c.algos.end(), "bc"))
-      dagger.first_round_from =
-          (fs::path(options.out_dir) / "cells" / cell_name(c, "bc", model, mode, cs.seed)).string();
+    const CellPlan p = plan_cell(options, grid, k);
+    auto cached = read_json_if(p.run_dir / "result.json");
     std::string why;
-    if (cached && same_record(*cached, eval_key(cs, cs.env), dagger.to_json(), why)) {
+    if (cached && same_record(*cached, eval_key(p.cs, p.cs.env), p.dagger.to_json(), why)) {
       CellResult cell = cell_from_json(cached->at("cell"));
-      cell.seed = cs.seed;  // its key's: records of earlier versions leave it out of the cell
-      say(options.progress, label + kFinishedEarlier + " (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +
+      cell.seed = p.cs.seed;  // its key's: records of earlier versions leave it out of the cell
+      say(options.progress, p.label + kFinishedEarlier + " (MT " + std::to_string(cell.mt.accuracy).substr(0, 5) +
                                 ", ZSL " + std::to_string(cell.zsl.accuracy).substr(0, 5) + ")");
       t.cells.push_back(cell);
       continue;
     }
     const std::string stale = cached ? "; its result.json was " + why : "";
     if (options.finished_only) {
-      say(options.progress, label + kLeftOut + " (--finished-only" + stale + ")");
+      say(options.progress, p.label + kLeftOut + " (--finished-only" + stale + ")");
       continue;
     }
-    if (!options.may_train(name)) {
-      say(options.progress, label + kLeftOut + " (not a --cell" + stale + ")");
+    if (!options.may_train(p.name)) {
+      say(options.progress, p.label + kLeftOut + " (not a --cell" + stale + ")");
       continue;
     }
-    say(options.progress, label + ": " + std::to_string(dagger.rounds) + " rounds of " +
-                              std::to_string(dagger.episodes_per_round) + " episodes, " +
-                              std::to_string(dagger.train.epochs) + " epochs each");
-    train::RoundEvaluator curve;
-    if (c.curve_eval_episodes > 0)
-      curve = [&](const std::string& checkpoint, int) {
-        CheckpointEval e;
-        e.env = c.env;
-        e.mode = parse_mode(mode);
-        e.split = Split::Train;
-        e.episodes = static_cast<uint64_t>(c.curve_eval_episodes);
-        e.seed = cs.seed;
-        e.threads = options.threads;
-        return evaluate_checkpoint(checkpoint, e).to_json();
-      };
-    const train::DaggerResult run = train::run_dagger(dagger, curve);
-
-    const auto eval_start = Clock::now();
-    CheckpointEval e;
-    e.env = c.env;
-    e.mode = parse_mode(mode);
-    e.episodes = static_cast<uint64_t>(c.eval_episodes);
-    e.seed = cs.seed;
-    e.threads = options.threads;
-    CellResult cell;
-    cell.algo = algo;
-    cell.model = model;
-    cell.mode = mode;
-    cell.seed = cs.seed;
-    // The learning curve above is always greedy; the final scores use the preset's rule,
-    // and with sampling the greedy scores on the same maps as well.
-    e.actions = train::parse_action_choice(c.actions);
-    e.split = Split::Train;
-    cell.mt = score_of(evaluate_checkpoint(run.final_checkpoint, e));
-    e.split = Split::Test;
-    cell.zsl = score_of(evaluate_checkpoint(run.final_checkpoint, e));
-    if (e.actions != train::ActionChoice::greedy) {
-      e.actions = train::ActionChoice::greedy;
-      e.split = Split::Train;
-      cell.greedy_mt = score_of(evaluate_checkpoint(run.final_checkpoint, e));
-      e.split = Split::Test;
-      cell.greedy_zsl = score_of(evaluate_checkpoint(run.final_checkpoint, e));
-    }
-    for (const train::RoundRecord& r : run.rounds) {
-      if (r.eval.is_object() && r.eval.contains("accuracy")) cell.curve.push_back(r.eval["accuracy"].get<double>());
-      cell.wall_seconds += r.seconds;
-    }
-    cell.wall_seconds += since(eval_start);
-    cell.run_dir = fs::relative(run_dir, options.out_dir).string();
-    cell.gemm = train::nn::gemm_backend_name(train::nn::gemm_backend());
-    cell.threads = train::nn::threads_for(options.threads);
-    cell.finished = utc_minute();
-    write_json(result_file, {{"schema", train::kRecordSchema}, {"key", eval_key(cs, cs.env)},
-                             {"options", dagger.to_json()}, {"cell", to_json(cell)}});
-    say(options.progress, label + ": MT " + std::to_string(cell.mt.accuracy).substr(0, 5) + ", ZSL " +
-                              std::to_string(cell.zsl.accuracy).substr(0, 5) + " (" +
-                              std::to_string(static_cast<int>(cell.wall_seconds)) + " s)");
-    t.cells.push_back(cell);
+    t.cells.push_back(*train_planned(options, p, ""));
     t.wall_seconds = since(start);
     if (options.write_files) write_table(options.out_dir, t);  // a partial table is already useful
   }

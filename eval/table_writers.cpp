@@ -251,7 +251,8 @@ std::string to_markdown(const TableResult& t) {
   std::map<std::string, int> ran;
   for (const CellResult& c : t.cells)
     if (!c.gemm.empty())
-      ran["GEMM kernel " + c.gemm + " at " + std::to_string(c.threads) + (c.threads == 1 ? " thread" : " threads")]++;
+      ran["GEMM kernel " + c.gemm + " at " + std::to_string(c.threads) + (c.threads == 1 ? " thread" : " threads") +
+          (c.ranks > 1 ? " on each of " + std::to_string(c.ranks) + " ranks" : "")]++;
   if (!ran.empty()) {
     md << "\nTrained with ";
     const char* sep = "";
