@@ -60,9 +60,9 @@ void refuse_serial_command_under_mpi(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg.empty() || arg[0] == '-') continue;
-    if (arg == "generate" || arg == "train" || arg == "dagger") return;
+    if (arg == "generate" || arg == "train" || arg == "dagger" || arg == "table") return;
     throw std::runtime_error("raygate " + arg + " runs as one process, not under mpirun (" +
-                             std::to_string(mpi::job().size) + " ranks); under mpirun: generate, train, dagger");
+                             std::to_string(mpi::job().size) + " ranks); under mpirun: generate, train, dagger, table");
   }
 }
 

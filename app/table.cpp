@@ -8,8 +8,10 @@
 
 #include "app/command.hpp"
 #include "app/env_flags.hpp"
+#include "base/mpi_job.hpp"
 #include "eval/table.hpp"
 #include "eval/table_jobs.hpp"
+#include "eval/table_mpi.hpp"
 
 namespace raygate::app {
 namespace {
@@ -81,14 +83,22 @@ void add_table(CLI::App& root) {
                                     ")");
       o.only_cells = {names[static_cast<size_t>(f->cell_index)]};
     }
-    o.command = "raygate table --config " + f->config + " --out " + f->out +
+    const mpi::Job& world = mpi::world();
+    if (world.parallel() && f->jobs > 1)
+      throw std::invalid_argument("--jobs runs each cell in a process of its own; under mpirun the ranks train the "
+                                  "cells (leave --jobs out)");
+    o.command = (world.parallel() ? "mpirun -np " + std::to_string(world.size) + " " : std::string()) +
+                "raygate table --config " + f->config + " --out " + f->out +
                 (f->threads ? " --threads " + std::to_string(f->threads) : std::string()) +
                 (f->jobs > 1 ? " --jobs " + std::to_string(f->jobs) : std::string()) +
                 (f->finished_only ? " --finished-only" : "");
     for (const std::string& c : f->cells) o.command += " --cell " + c;
     if (f->cell_index >= 0) o.command += " --cell-index " + std::to_string(f->cell_index);
     eval::TableResult t;
-    if (f->jobs > 1) {
+    if (world.parallel()) {
+      t = eval::run_table_mpi(o);
+      if (world.rank != 0) return;  // rank 0 wrote the table and prints it
+    } else if (f->jobs > 1) {
       eval::TableJobsOptions j;
       j.run = o;
       j.config_path = f->config;
