@@ -2,8 +2,8 @@
 # The suites that run whole generate/train/dagger/table jobs through the binary (and kill,
 # starve or race them) carry the label whole-run: the sanitizer pass leaves them out
 # (scripts/sanitize.sh), their code paths being covered there by the smaller suites.
-set(whole_run_suites dagger_test mpi_dagger_test mpi_generate_test mpi_train_test reliability_diskfull_test reliability_kill_test
-                     reliability_readers_test table_run_test)
+set(whole_run_suites dagger_test mpi_dagger_test mpi_generate_test mpi_table_test mpi_train_test
+                     reliability_diskfull_test reliability_kill_test reliability_readers_test table_run_test)
 option(RAYGATE_WHOLE_RUN_TESTS "Build the whole-run suites (scripts/sanitize.sh leaves them out)" ON)
 find_package(GTest REQUIRED)
 include(GoogleTest)
