@@ -161,7 +161,7 @@ train::DaggerOptions cell_options(const ExperimentConfig& c, const std::string& 
   o.oracle = c.oracle.for_mode(mode);
   o.env = c.env_for(mode);
   o.train = c.train.for_mode(mode);
-  if (train::is_recurrent(o.model)) o.train = o.train.whole_episodes();  // docs/experiments.md
+  if (train::is_recurrent(o.model)) o.train = o.train.whole_episodes();  // docs/experiments.md, "models"
   o.threads = threads;
   o.out_dir = run_dir;
   o.progress = progress;
