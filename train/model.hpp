@@ -15,10 +15,9 @@
 #include <string>
 #include <vector>
 
+#include "train/gated_encoder.hpp"
 #include "train/loss.hpp"
 #include "train/nn/conv2d.hpp"
-#include "train/nn/embedding.hpp"
-#include "train/nn/gru.hpp"
 #include "train/nn/linear.hpp"
 #include "train/nn/parameter.hpp"
 #include "train/rmsprop.hpp"
@@ -45,9 +44,6 @@ struct ModelConfig {
   void validate() const;
   std::string to_json() const;
 };
-
-// How frames are laid out in memory: PyTorch's [B,3,H,W] or the dataset's [B,H,W,3].
-enum class FrameLayout { chw, hwc };
 
 // One row of the model's summary: a layer, its output shape (per sample) and parameters.
 struct LayerSummary {
@@ -87,7 +83,7 @@ class Network {
   const T* logits() const { return logits_.data(); }              // [B, actions]
   const T* probabilities() const { return probabilities_.data(); }  // [B, actions]
   const T* attention() const;  // GA: [B, 64] sigmoid gates; Concat: nullptr
-  const T* instruction_vectors() const { return instruction_.data(); }  // [B, hidden]
+  const T* instruction_vectors() const { return encoder_.instruction_vectors(); }  // [B, hidden]
 
   // After forward: the loss against the oracle's actions [B]; adds dL/dθ to every grad.
   double backward(const int* actions, LossKind loss);
@@ -96,35 +92,14 @@ class Network {
   void zero_grad();
 
  private:
-  void reserve(int frames, int batch);
-  void encode_instructions(const std::vector<std::vector<int>>& instructions);
-
   ModelConfig config_;
-  nn::Conv2d<T> conv1_, conv2_, conv3_;
-  nn::Embedding<T> embedding_;
-  nn::GRU<T> gru_;
-  nn::Linear<T> attention_;  // GA only
+  GatedEncoder<T> encoder_;  // conv1..3, embedding, gru, attention (GA)
   nn::Linear<T> fc_, policy_;
 
-  int batch_ = 0, capacity_ = 0;
-  int frames_ = 0, frame_capacity_ = 0;
-  std::vector<int> frame_of_;    // [B] sample -> frame; empty: sample b shows frame b
-  const T* input_ = nullptr;     // [B,H,W,3] used by conv1 (either frames_hwc_ or the caller's)
-  std::vector<T> frames_hwc_;    // [B,H,W,3]
-  std::vector<T> a1_, a2_, a3_;  // conv outputs, channels-last
-  std::vector<T> frame_features_;  // [frames, C, P] flattened conv3 output, when frames are shared
-  std::vector<T> features_;      // [B, C, P] flattened conv3 output of each sample's frame
-  std::vector<T> attention_logits_, attention_gates_;  // [B, 64]
-  std::vector<T> joined_;        // fc input, the GA product or Concat join: [B, 8704] or [B, 8960]
-  std::vector<T> hidden_, logits_, probabilities_;   // [B,512], [B,3], [B,3]
-  std::vector<T> instruction_;   // [B, hidden]
-  // Distinct instructions of the batch: the GRU encodes each once, all of them in step.
-  std::vector<int> sample_instruction_;       // [B] -> which distinct instruction
-  std::vector<int> tokens_, lengths_, last_;  // distinct ones' words one after another; lengths; last rows
-  std::vector<T> words_, states_, caches_;    // those rows' [N,E], [N,H], [N,4H]
-  // Gradients of the activations (same shapes as above).
-  std::vector<T> d_a1_, d_a2_, d_a3_, d_frame_features_, d_features_, d_gates_, d_attention_logits_, d_joined_, d_hidden_,
-      d_logits_, d_probabilities_, d_instruction_, d_states_, d_words_;
+  int batch_ = 0, frames_ = 0;
+  std::vector<T> hidden_, logits_, probabilities_;  // [B,512], [B,3], [B,3]
+  // Gradients of the activations (same shapes as above; d_joined_ the encoder's output's).
+  std::vector<T> d_joined_, d_hidden_, d_logits_, d_probabilities_;
 };
 
 using Model = Network<float>;

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -10,44 +9,25 @@
 #include "generator/random.hpp"
 #include "train/nn/chunks.hpp"
 #include "train/nn/concat.hpp"
-#include "train/nn/flatten.hpp"
-#include "train/nn/gated_attention.hpp"
 #include "train/nn/init.hpp"
-#include "train/nn/sigmoid.hpp"
 #include "train/nn/softmax.hpp"
+#include "train/nn/zeroed.hpp"
 
 namespace raygate::train {
 
 namespace {
-constexpr int kAttention = 64;  // GA gates = conv3's channels
-
-// The same three convolutions as Network<T> (the authors' module shares them).
-nn::Conv2dShape conv_shape_of(const RecurrentConfig& c, int i) {
-  nn::Conv2dShape s1{3, 128, 8, 4, c.height, c.width};
-  if (i == 0) return s1;
-  nn::Conv2dShape s2{128, 64, 4, 2, s1.out_height(), s1.out_width()};
-  if (i == 1) return s2;
-  return nn::Conv2dShape{64, kAttention, 4, 2, s2.out_height(), s2.out_width()};
-}
-
-int feature_size_of(const RecurrentConfig& c) {
-  const auto s = conv_shape_of(c, 2);
-  return s.out_channels * s.positions();
-}
-
 const RecurrentConfig& validated(const RecurrentConfig& c) {
   c.validate();
   return c;
 }
 
-template <class T>
-void zeroed(std::vector<T>& v, size_t n) {
-  v.resize(n);
-  T* p = v.data();
-  // Large buffers (the conv gradients of a whole episode batch): cleared in parallel.
-#pragma omp parallel for schedule(static) if (n > (1u << 20))
-  for (long i = 0; i < static_cast<long>(n); i += 4096) std::memset(p + i, 0, sizeof(T) * std::min<size_t>(4096, n - i));
+// The same encoder as Network<T>'s GA (the authors' module shares it). Each episode's
+// instruction through the GRU on its own: sharing repeats would change the sums' order.
+EncoderShape encoder_shape(const RecurrentConfig& c) {
+  return {c.height, c.width, c.vocabulary, c.embedding, c.hidden, true, false};
 }
+
+using nn::zeroed;
 }  // namespace
 
 void RecurrentConfig::validate() const {
@@ -73,14 +53,9 @@ std::string RecurrentConfig::to_json() const {
 template <class T>
 RecurrentNetwork<T>::RecurrentNetwork(const RecurrentConfig& config, uint64_t seed)
     : config_(validated(config)),
-      conv1_("conv1", conv_shape_of(config, 0), true),
-      conv2_("conv2", conv_shape_of(config, 1), true),
-      conv3_("conv3", conv_shape_of(config, 2), true),
-      embedding_("embedding", config.vocabulary, config.embedding),
-      gru_("gru", config.embedding, config.hidden),
-      attention_("attention", config.hidden, kAttention, false),
+      encoder_(encoder_shape(config)),
       time_emb_("time_emb_layer", config.max_steps + 1, config.time_embedding),
-      linear_("linear", feature_size_of(config), config.linear, true),
+      linear_("linear", encoder_.output_size(), config.linear, true),
       lstm_("lstm", config.linear, config.lstm),
       actor_("actor_linear", config.lstm + config.time_embedding, config.actions, false) {
   initialise(seed);
@@ -90,11 +65,11 @@ RecurrentNetwork<T>::RecurrentNetwork(const RecurrentConfig& config, uint64_t se
 // linear, lstm, (critic_linear), actor_linear: its state_dict order.
 template <class T>
 std::vector<nn::Parameter<T>*> RecurrentNetwork<T>::parameters() {
-  return {&conv1_.weight,   &conv1_.bias,       &conv2_.weight,   &conv2_.bias,     &conv3_.weight,
-          &conv3_.bias,     &embedding_.weight, &gru_.weight_ih,  &gru_.weight_hh,  &gru_.bias_ih,
-          &gru_.bias_hh,    &attention_.weight, &attention_.bias, &time_emb_.weight, &linear_.weight,
-          &linear_.bias,    &lstm_.weight_ih,   &lstm_.weight_hh, &lstm_.bias_ih,   &lstm_.bias_hh,
-          &actor_.weight,   &actor_.bias};
+  auto p = encoder_.parameters();
+  for (auto* q : {&time_emb_.weight, &linear_.weight, &linear_.bias, &lstm_.weight_ih, &lstm_.weight_hh,
+                  &lstm_.bias_ih, &lstm_.bias_hh, &actor_.weight, &actor_.bias})
+    p.push_back(q);
+  return p;
 }
 
 template <class T>
@@ -118,32 +93,19 @@ size_t RecurrentNetwork<T>::parameter_count() const {
 }
 
 template <class T>
-int RecurrentNetwork<T>::feature_size() const { return feature_size_of(config_); }
+int RecurrentNetwork<T>::feature_size() const { return encoder_.feature_size(); }
 
 // PyTorch's defaults (not the authors' A3C initialisation, which was tuned for RL), in
 // state_dict order.
 template <class T>
 void RecurrentNetwork<T>::initialise(uint64_t seed) {
   Random rng(seed);
-  for (auto* conv : {&conv1_, &conv2_, &conv3_}) {
-    const double bound = 1.0 / std::sqrt(static_cast<double>(conv->shape().patch()));
-    nn::init_uniform(conv->weight, bound, rng);
-    nn::init_uniform(conv->bias, bound, rng);
-  }
-  nn::init_normal(embedding_.weight, rng);
-  const double gru_bound = 1.0 / std::sqrt(static_cast<double>(config_.hidden));
-  for (auto* p : {&gru_.weight_ih, &gru_.weight_hh, &gru_.bias_ih, &gru_.bias_hh}) nn::init_uniform(*p, gru_bound, rng);
-  auto init_linear = [&](nn::Linear<T>& l) {
-    const double bound = 1.0 / std::sqrt(static_cast<double>(l.in()));
-    nn::init_uniform(l.weight, bound, rng);
-    nn::init_uniform(l.bias, bound, rng);
-  };
-  init_linear(attention_);
+  encoder_.initialise(rng);
   nn::init_normal(time_emb_.weight, rng);
-  init_linear(linear_);
+  nn::init_linear(linear_, rng);
   const double lstm_bound = 1.0 / std::sqrt(static_cast<double>(config_.lstm));
   for (auto* p : {&lstm_.weight_ih, &lstm_.weight_hh, &lstm_.bias_ih, &lstm_.bias_hh}) nn::init_uniform(*p, lstm_bound, rng);
-  init_linear(actor_);
+  nn::init_linear(actor_, rng);
   zero_grad();
 }
 
@@ -169,8 +131,12 @@ void RecurrentNetwork<T>::arrange(const std::vector<int>& lengths, const std::ve
   }
   rows_ = rows;
   time_.resize(rows);
+  episode_of_.resize(rows);
   for (int e = 0; e < E; ++e)
-    for (int t = 0; t < lengths[e]; ++t) time_[offset_[e] + t] = first[e] + t;
+    for (int t = 0; t < lengths[e]; ++t) {
+      time_[offset_[e] + t] = first[e] + t;
+      episode_of_[offset_[e] + t] = e;
+    }
   order_.resize(E);
   std::iota(order_.begin(), order_.end(), 0);
   std::stable_sort(order_.begin(), order_.end(), [&](int a, int b) { return lengths[a] > lengths[b]; });
@@ -185,30 +151,6 @@ void RecurrentNetwork<T>::arrange(const std::vector<int>& lengths, const std::ve
     running_.push_back(n);
     for (int i = 0; i < n; ++i) step_row_.push_back(offset_[order_[i]] + t);
   }
-}
-
-template <class T>
-void RecurrentNetwork<T>::encode_instructions(const std::vector<std::vector<int>>& instructions) {
-  // One instruction per episode: the GRU runs them all in step, each from h0 = 0.
-  tokens_.clear();
-  word_lengths_.clear();
-  last_.clear();
-  for (size_t e = 0; e < instructions.size(); ++e) {
-    const auto& words = instructions[e];
-    if (words.empty()) throw std::runtime_error("episode " + std::to_string(e) + " has an empty instruction");
-    tokens_.insert(tokens_.end(), words.begin(), words.end());
-    word_lengths_.push_back(static_cast<int>(words.size()));
-    last_.push_back(static_cast<int>(tokens_.size()) - 1);
-  }
-  const int N = static_cast<int>(tokens_.size()), Em = config_.embedding, H = config_.hidden;
-  words_.resize(static_cast<size_t>(N) * Em);
-  states_.resize(static_cast<size_t>(N) * H);
-  caches_.resize(gru_.cache_size(N));
-  embedding_.forward(tokens_.data(), N, words_.data());
-  gru_.forward(words_.data(), word_lengths_, states_.data(), caches_.data());
-  instruction_.resize(instructions.size() * H);
-  for (size_t e = 0; e < instructions.size(); ++e)
-    std::copy_n(states_.begin() + static_cast<size_t>(last_[e]) * H, H, instruction_.begin() + e * H);
 }
 
 template <class T>
@@ -259,48 +201,15 @@ void RecurrentNetwork<T>::run(const T* frames, const std::vector<std::vector<int
   trainable_ = false;  // until this pass has succeeded
   arrange(lengths, first);
   episodes_ = E;
-  encode_instructions(instructions);  // first: an unknown word fails before the heavy work
+  for (int e = 0; e < E; ++e)
+    if (instructions[e].empty()) throw std::runtime_error("episode " + std::to_string(e) + " has an empty instruction");
   const int N = rows_;
   const size_t Ns = static_cast<size_t>(N);
-
-  const int HW = config_.height * config_.width;
-  if (layout == FrameLayout::chw) {
-    frames_hwc_.resize(Ns * 3 * HW);
-    T* dst = frames_hwc_.data();
-#pragma omp parallel for schedule(static)
-    for (int b = 0; b < N; ++b)
-      for (int p = 0; p < HW; ++p)
-        for (int c = 0; c < 3; ++c)
-          dst[(static_cast<size_t>(b) * HW + p) * 3 + c] = frames[(static_cast<size_t>(b) * 3 + c) * HW + p];
-    input_ = dst;
-  } else {
-    input_ = frames;
-  }
-  a1_.resize(Ns * conv1_.shape().out_size());
-  a2_.resize(Ns * conv2_.shape().out_size());
-  a3_.resize(Ns * conv3_.shape().out_size());
-  conv1_.forward(input_, a1_.data(), N);
-  conv2_.forward(a1_.data(), a2_.data(), N);
-  conv3_.forward(a2_.data(), a3_.data(), N);
-  const int P3 = conv3_.shape().positions(), C3 = conv3_.shape().out_channels, F = feature_size();
-  features_.resize(Ns * F);
-  nn::Flatten::forward(a3_.data(), features_.data(), N, P3, C3);
-
-  // Gated-Attention: each episode's gates on every one of its steps.
-  attention_logits_.resize(static_cast<size_t>(E) * kAttention);
-  gates_.resize(static_cast<size_t>(E) * kAttention);
-  attention_.forward(instruction_.data(), attention_logits_.data(), E);
-  nn::Sigmoid::forward(attention_logits_.data(), gates_.data(), gates_.size());
-  row_gates_.resize(Ns * kAttention);
-  for (int e = 0; e < E; ++e)
-    for (int t = 0; t < lengths_[e]; ++t)
-      std::copy_n(gates_.data() + static_cast<size_t>(e) * kAttention, kAttention,
-                  row_gates_.data() + static_cast<size_t>(offset_[e] + t) * kAttention);
-  joined_.resize(Ns * F);
-  nn::GatedAttention::forward(features_.data(), row_gates_.data(), joined_.data(), N, C3, P3);
+  // One frame per row; each episode's gates on every one of its steps.
+  encoder_.forward(frames, N, layout, instructions, {}, episode_of_);
   const int X = config_.linear, L = config_.lstm, D = config_.time_embedding;
   x_rows_.resize(Ns * X);
-  linear_.forward(joined_.data(), x_rows_.data(), N);
+  linear_.forward(encoder_.output(), x_rows_.data(), N);
 
   // The LSTM, one step of every running episode at a time, in step-major rows.
   xs_.resize(Ns * X);
@@ -394,41 +303,10 @@ void RecurrentNetwork<T>::backward_logits(const T* d_logits) {
   zeroed(d_x_rows_, Ns * X);
   for (int k = 0; k < N; ++k) std::copy_n(d_xs_.data() + static_cast<size_t>(k) * X, X, d_x_rows_.data() + static_cast<size_t>(step_row_[k]) * X);
 
-  // Gated-Attention and the convolutions.
-  const int P3 = conv3_.shape().positions(), C3 = conv3_.shape().out_channels, F = feature_size();
-  zeroed(d_joined_, Ns * F);
-  linear_.backward(joined_.data(), x_rows_.data(), d_x_rows_.data(), d_joined_.data(), N);
-  zeroed(d_features_, Ns * F);
-  zeroed(d_row_gates_, Ns * kAttention);
-  nn::GatedAttention::backward(features_.data(), row_gates_.data(), d_joined_.data(), d_features_.data(),
-                               d_row_gates_.data(), N, C3, P3);
-  zeroed(d_gates_, static_cast<size_t>(E) * kAttention);  // an episode's gates: the sum over its steps
-  for (int e = 0; e < E; ++e)
-    for (int t = 0; t < lengths_[e]; ++t)
-      for (int j = 0; j < kAttention; ++j)
-        d_gates_[static_cast<size_t>(e) * kAttention + j] += d_row_gates_[static_cast<size_t>(offset_[e] + t) * kAttention + j];
-  zeroed(d_attention_logits_, static_cast<size_t>(E) * kAttention);
-  nn::Sigmoid::backward(gates_.data(), d_gates_.data(), d_attention_logits_.data(), d_gates_.size());
-  zeroed(d_instruction_, static_cast<size_t>(E) * config_.hidden);
-  attention_.backward(instruction_.data(), attention_logits_.data(), d_attention_logits_.data(), d_instruction_.data(), E);
-
-  zeroed(d_a3_, Ns * conv3_.shape().out_size());
-  zeroed(d_a2_, Ns * conv2_.shape().out_size());
-  zeroed(d_a1_, Ns * conv1_.shape().out_size());
-  nn::Flatten::backward(d_features_.data(), d_a3_.data(), N, P3, C3);
-  conv3_.backward(a2_.data(), a3_.data(), d_a3_.data(), d_a2_.data(), N);
-  conv2_.backward(a1_.data(), a2_.data(), d_a2_.data(), d_a1_.data(), N);
-  conv1_.backward(input_, a1_.data(), d_a1_.data(), nullptr, N);  // no gradient for the frames
-
-  // The instruction GRU, each episode's gradient on its instruction's last state.
-  const int Nw = static_cast<int>(tokens_.size()), Em = config_.embedding, H = config_.hidden;
-  zeroed(d_states_, static_cast<size_t>(Nw) * H);
-  for (int e = 0; e < E; ++e)
-    for (int j = 0; j < H; ++j)
-      d_states_[static_cast<size_t>(last_[e]) * H + j] += d_instruction_[static_cast<size_t>(e) * H + j];
-  zeroed(d_words_, static_cast<size_t>(Nw) * Em);
-  gru_.backward(words_.data(), word_lengths_, states_.data(), caches_.data(), d_states_.data(), d_words_.data());
-  embedding_.backward(tokens_.data(), Nw, d_words_.data());
+  // Gated-Attention, the convolutions and the instruction GRU.
+  zeroed(d_joined_, Ns * encoder_.output_size());
+  linear_.backward(encoder_.output(), x_rows_.data(), d_x_rows_.data(), d_joined_.data(), N);
+  encoder_.backward(d_joined_.data());
 }
 
 template class RecurrentNetwork<float>;

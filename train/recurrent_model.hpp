@@ -20,11 +20,10 @@
 #include <string>
 #include <vector>
 
+#include "train/gated_encoder.hpp"
 #include "train/loss.hpp"
 #include "train/model.hpp"
-#include "train/nn/conv2d.hpp"
 #include "train/nn/embedding.hpp"
-#include "train/nn/gru.hpp"
 #include "train/nn/linear.hpp"
 #include "train/nn/lstm.hpp"
 #include "train/nn/parameter.hpp"
@@ -80,7 +79,7 @@ class RecurrentNetwork {
   int steps() const { return rows_; }                              // N, rows of the outputs
   const T* logits() const { return logits_.data(); }               // [N, actions]
   const T* probabilities() const { return probabilities_.data(); }  // [N, actions]
-  const T* attention() const { return gates_.data(); }            // [E, 64] sigmoid gates per episode
+  const T* attention() const { return encoder_.gates(); }         // [E, 64] sigmoid gates per episode
   const T* hidden_states() const { return h_rows_.data(); }       // [N, lstm]: each step's h
 
   // After forward: the loss (mean over all N steps) against the oracle's actions [N]; adds
@@ -102,13 +101,9 @@ class RecurrentNetwork {
   void run(const T* frames, const std::vector<std::vector<int>>& instructions, const std::vector<int>& lengths,
            const std::vector<int>& first, const T* h0, const T* c0, FrameLayout layout);
   void arrange(const std::vector<int>& lengths, const std::vector<int>& first);
-  void encode_instructions(const std::vector<std::vector<int>>& instructions);
 
   RecurrentConfig config_;
-  nn::Conv2d<T> conv1_, conv2_, conv3_;
-  nn::Embedding<T> embedding_;
-  nn::GRU<T> gru_;
-  nn::Linear<T> attention_;
+  GatedEncoder<T> encoder_;  // conv1..3, embedding, gru, attention
   nn::Embedding<T> time_emb_;
   nn::Linear<T> linear_;
   nn::LSTMCell<T> lstm_;
@@ -120,20 +115,14 @@ class RecurrentNetwork {
   // LSTM runs in: at step t the episodes still running (longest first, so a prefix) are
   // rows block_[t] .. block_[t] + running_[t] - 1 of the step-major buffers.
   std::vector<int> lengths_, offset_, order_, block_, running_, step_row_;  // step_row_: step-major -> row
-  std::vector<int> time_;  // [N] each row's step index
-  const T* input_ = nullptr;  // [N,H,W,3] used by conv1
-  std::vector<T> frames_hwc_, a1_, a2_, a3_, features_;
-  std::vector<T> attention_logits_, gates_, row_gates_, joined_;  // [E,64], [E,64], [N,64], [N,F]
+  std::vector<int> time_;        // [N] each row's step index
+  std::vector<int> episode_of_;  // [N] each row's episode
   std::vector<T> x_rows_;                                       // [N, linear] linear's output
   std::vector<T> xs_, hs_, cs_, h0s_, c0s_, cache_;             // step-major LSTM inputs, states, initial states, cache
   std::vector<T> h_rows_, time_rows_, head_, logits_, probabilities_;  // [N,lstm], [N,D], [N,lstm+D], [N,3], [N,3]
-  std::vector<T> instruction_;                                  // [E, hidden]
-  std::vector<int> tokens_, word_lengths_, last_;
-  std::vector<T> words_, states_, caches_;
-  // Gradients.
+  // Gradients (d_joined_ the encoder's output's).
   std::vector<T> d_logits_, d_probabilities_, d_head_, d_h_rows_, d_time_rows_, d_hs_, d_xs_, d_x_rows_, carry_h_,
-      carry_c_, next_h_, next_c_, d_joined_, d_features_, d_row_gates_, d_gates_, d_attention_logits_, d_instruction_,
-      d_states_, d_words_, d_a1_, d_a2_, d_a3_;
+      carry_c_, next_h_, next_c_, d_joined_;
 };
 
 using RecurrentModel = RecurrentNetwork<float>;

@@ -27,4 +27,12 @@ void init_normal(Parameter<T>& p, Random& rng) {
   }
 }
 
+// A Linear's weight, then its bias, U(-1/sqrt(in), 1/sqrt(in)).
+template <class L>
+void init_linear(L& linear, Random& rng) {
+  const double bound = 1.0 / std::sqrt(static_cast<double>(linear.in()));
+  init_uniform(linear.weight, bound, rng);
+  init_uniform(linear.bias, bound, rng);
+}
+
 }  // namespace raygate::train::nn
