@@ -11,7 +11,7 @@
       RMSprop step, and writes logits, probabilities, loss, gradients and updated weights to
       OUT (used by tests/recurrent_torch_test.cpp).
 
-Tensor files as bench/torch_reference.py's. Runs with Debian's python3-torch (/usr/bin/python3).
+Tensor files: bench/tensor_file.py. Runs with Debian's python3-torch (/usr/bin/python3).
 """
 import argparse
 import os
@@ -22,7 +22,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from torch_reference import read_tensors, write_tensors  # noqa: E402
+from tensor_file import read_tensors, write_tensors  # noqa: E402
 
 
 class RecurrentNetwork(nn.Module):

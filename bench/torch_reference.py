@@ -12,20 +12,21 @@ reference raygate's Eigen trainer is measured and checked against.
       forward, the Huber loss, backward and one RMSprop step, and writes the probabilities,
       attention, loss, gradients and updated weights to OUT (used by tests/nn_torch_test.cpp).
 
-Tensor files: a sequence of records, each
-  u32 name length, name (UTF-8), u32 ndim, ndim x u32 dims, float32 data (C order),
-all little-endian. Runs with Debian's python3-torch (/usr/bin/python3).
+Tensor files: bench/tensor_file.py. Runs with Debian's python3-torch (/usr/bin/python3).
 """
 import argparse
 import json
 import os
-import struct
 import sys
 import time
 
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
+
+# tensor_file.py sits beside this script (found from any working directory, also under -P).
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from tensor_file import read_tensors, write_tensors  # noqa: E402
 
 
 class Network(nn.Module):
@@ -72,40 +73,6 @@ class Network(nn.Module):
 
 def huber_on_policy(probabilities, actions):
     return nn.HuberLoss(delta=1.0)(probabilities, F.one_hot(actions, probabilities.shape[1]).to(probabilities.dtype))
-
-
-# ---- tensor files ----------------------------------------------------------------------
-def read_tensors(path):
-    out = {}
-    with open(path, "rb") as f:
-        data = f.read()
-    pos = 0
-    while pos < len(data):
-        (n,) = struct.unpack_from("<I", data, pos)
-        pos += 4
-        name = data[pos:pos + n].decode()
-        pos += n
-        (ndim,) = struct.unpack_from("<I", data, pos)
-        pos += 4
-        dims = struct.unpack_from("<%dI" % ndim, data, pos)
-        pos += 4 * ndim
-        count = 1
-        for d in dims:
-            count *= d
-        t = torch.frombuffer(bytearray(data[pos:pos + 4 * count]), dtype=torch.float32).reshape(dims) if count else torch.zeros(dims)
-        pos += 4 * count
-        out[name] = t.clone()
-    return out
-
-
-def write_tensors(path, tensors):
-    with open(path, "wb") as f:
-        for name, t in tensors.items():
-            t = t.detach().to(torch.float32).contiguous()
-            b = name.encode()
-            f.write(struct.pack("<I", len(b)) + b)
-            f.write(struct.pack("<I", t.dim()) + struct.pack("<%dI" % t.dim(), *t.shape))
-            f.write(t.numpy().tobytes())
 
 
 def compare(args):

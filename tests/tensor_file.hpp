@@ -1,5 +1,5 @@
 #pragma once
-// The tensor files the PyTorch reference scripts read and write (bench/torch_reference.py):
+// The tensor files the PyTorch reference scripts read and write (bench/tensor_file.py):
 // records of u32 name length, name, u32 ndim, ndim x u32 dims, float32 data (C order).
 #include <cstdint>
 #include <fstream>
