@@ -20,7 +20,10 @@ namespace {
 
 RecurrentConfig small_config() {
   RecurrentConfig c;
-  c.height = 52, c.width = 68;  // conv outputs 12x16, 5x7, 1x2: 128 features
+  // Conv outputs 10x14 (a row and a column of the input left over), 4x6, 1x2: 128 features.
+  // About the smallest image with a ragged convolution and two conv3 positions: the gradient
+  // check's cost is its forwards' convolutions.
+  c.height = 45, c.width = 61;
   c.embedding = 4, c.hidden = 6, c.linear = 7, c.lstm = 5, c.time_embedding = 3;
   return c;
 }
