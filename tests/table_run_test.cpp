@@ -16,6 +16,7 @@
 #include <tuple>
 
 #include "eval/table.hpp"
+#include "train/checkpoint.hpp"
 #include "tests/reliability_process.hpp"
 #include "train/nn/gemm.hpp"
 
