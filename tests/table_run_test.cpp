@@ -433,7 +433,7 @@ TEST(TableRunTest, ARecurrentCellRunsWithItsMemoryBesideThePapersA3C) {
   ASSERT_EQ(code, 0) << err;
   const nlohmann::json record =
       nlohmann::json::parse(std::ifstream(out / "cells" / "dagger-ga-lstm-easy" / "result.json"));
-  const nlohmann::json& settings = record["options"]["train"];
+  const nlohmann::json& settings = record["options"]["settings"];
   EXPECT_EQ(settings["relabel"], 0) << settings;
   EXPECT_EQ(settings["frame_instructions"], 1) << settings;
   EXPECT_EQ(settings["drop_repeats"], false) << settings;
