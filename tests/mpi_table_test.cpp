@@ -19,7 +19,9 @@
 
 #include "train/checkpoint.hpp"
 #include "tests/mpi_job_run.hpp"
+#include "tests/weights_difference.hpp"
 #include "tests/scratch_test.hpp"
+#include "tests/table_output.hpp"
 
 namespace raygate {
 namespace {
@@ -55,29 +57,6 @@ json without_times(json r) {
   r["cell"].erase("wall_seconds");
   r["cell"]["ran"].erase("finished");
   return r;
-}
-
-// The largest absolute difference between two checkpoints' weights.
-double max_difference(const std::string& a, const std::string& b) {
-  const train::Checkpoint x = train::load_checkpoint(a), y = train::load_checkpoint(b);
-  EXPECT_EQ(x.parameters.size(), y.parameters.size());
-  double worst = 0;
-  for (size_t i = 0; i < std::min(x.parameters.size(), y.parameters.size()); ++i)
-    for (size_t k = 0; k < x.parameters[i].values.size(); ++k)
-      worst = std::max(worst, std::abs(double(x.parameters[i].values[k]) - y.parameters[i].values[k]));
-  return worst;
-}
-
-// A table from its model rows to the wall-time line (the command above it differs).
-std::string table_body(const std::string& s) {
-  const size_t from = s.find("| model |");
-  return from == std::string::npos ? std::string() : s.substr(from, s.find("Wall time") - from);
-}
-
-size_t count_of(const std::string& text, const std::string& part) {
-  size_t n = 0;
-  for (size_t p = 0; (p = text.find(part, p)) != std::string::npos; p += part.size()) ++n;
-  return n;
 }
 
 // 2 ranks: two groups of one rank, each DAgger cell copying round 1 from the BC cell its

@@ -17,6 +17,7 @@
 
 #include "train/checkpoint.hpp"
 #include "tests/mpi_job_run.hpp"
+#include "tests/weights_difference.hpp"
 #include "tests/scratch_test.hpp"
 
 namespace raygate {
@@ -42,17 +43,6 @@ class MpiTrain : public ScratchTest {
     return std::string(RAYGATE_BINARY) + " train --data " + data() + " --threads 1 --quiet --out " + out + " " + flags;
   }
 };
-
-// The largest absolute difference between two checkpoints' weights.
-double max_difference(const std::string& a, const std::string& b) {
-  const train::Checkpoint x = train::load_checkpoint(a), y = train::load_checkpoint(b);
-  EXPECT_EQ(x.parameters.size(), y.parameters.size());
-  double worst = 0;
-  for (size_t i = 0; i < std::min(x.parameters.size(), y.parameters.size()); ++i)
-    for (size_t k = 0; k < x.parameters[i].values.size(); ++k)
-      worst = std::max(worst, std::abs(double(x.parameters[i].values[k]) - y.parameters[i].values[k]));
-  return worst;
-}
 
 std::vector<double> train_losses(const std::string& checkpoint) {
   const nlohmann::json state = nlohmann::json::parse(train::load_checkpoint_header(checkpoint).trainer_state_json);

@@ -18,6 +18,7 @@
 #include "eval/table.hpp"
 #include "train/checkpoint.hpp"
 #include "tests/reliability_process.hpp"
+#include "tests/table_output.hpp"
 #include "train/nn/gemm.hpp"
 
 namespace raygate::eval {
@@ -51,18 +52,6 @@ fs::path tiny_folder(const std::string& name) {
 std::string table_command(const fs::path& dir, const fs::path& out, const std::string& flags) {
   return std::string(RAYGATE_BINARY) + " table --config " + (dir / "tiny.json").string() + " --out " + out.string() +
          " " + flags;
-}
-
-// A printed table from its model rows to the wall-time line (the command above it differs).
-std::string table_body(const std::string& s) {
-  const size_t from = s.find("| model |");
-  return from == std::string::npos ? std::string() : s.substr(from, s.find("Wall time") - from);
-}
-
-size_t count_of(const std::string& text, const std::string& part) {
-  size_t n = 0;
-  for (size_t p = 0; (p = text.find(part, p)) != std::string::npos; p += part.size()) ++n;
-  return n;
 }
 
 // The full table's recorded cells (docs/tables/full, written before the records carried a

@@ -53,6 +53,10 @@ TEST(TableTest, PaperNumbersMatchTable1) {
   EXPECT_FALSE(paper_number("a3c", "ga", "easy"));
   EXPECT_FALSE(paper_number("bc", "ga", "extreme"));
   EXPECT_EQ(row_name("dagger", "concat"), "DAgger Concat");
+  // The recurrent network's cells beside the paper's A3C GA agent (its footnote to Table 1).
+  EXPECT_DOUBLE_EQ(paper_number("dagger", "ga-lstm", "medium")->mt, 0.89);
+  EXPECT_DOUBLE_EQ(paper_number("bc", "ga-lstm", "hard")->zsl, 0.73);
+  EXPECT_EQ(row_name("dagger", "ga-lstm"), "DAgger GA-LSTM");
 }
 
 TEST(TableTest, MarkdownHasThePaperLayout) {

@@ -1,11 +1,25 @@
 """The PyTorch modules equivalent to raygate's networks (docs/model.md, docs/checkpoint.md):
 conv stack, GRU instruction encoder, then Gated-Attention or concatenation, or the recurrent
-Gated-Attention network. Their state_dict names and shapes are a raygate checkpoint's. Imports only torch, so scripts/load_checkpoint.py
-can load this file without the built extension."""
+Gated-Attention network. Their state_dict names and shapes are a raygate checkpoint's.
+Imports only torch, so scripts/load_checkpoint.py can load this file without the built
+extension."""
 from __future__ import annotations
 
 import torch
 from torch import nn
+
+
+def _add_encoder(net: nn.Module, vocabulary: int, height: int, width: int, embedding: int, hidden: int):
+    """The layers both networks start with, in state_dict order: conv1..3, embedding, gru.
+    -> conv3's (channels, positions) at this image size."""
+    net.conv1 = nn.Conv2d(3, 128, 8, stride=4)
+    net.conv2 = nn.Conv2d(128, 64, 4, stride=2)
+    net.conv3 = nn.Conv2d(64, 64, 4, stride=2)
+    net.embedding = nn.Embedding(vocabulary, embedding)
+    net.gru = nn.GRU(embedding, hidden, batch_first=True)
+    with torch.no_grad():
+        probe = RaygateNet.features(net, torch.zeros(1, 3, height, width))
+    return probe.shape[1], probe.shape[2] * probe.shape[3]
 
 
 class RaygateNet(nn.Module):
@@ -18,14 +32,7 @@ class RaygateNet(nn.Module):
         if kind not in ("ga", "concat"):
             raise ValueError(f"unknown model kind {kind!r} (expected ga or concat)")
         self.kind, self.height, self.width = kind, height, width
-        self.conv1 = nn.Conv2d(3, 128, 8, stride=4)
-        self.conv2 = nn.Conv2d(128, 64, 4, stride=2)
-        self.conv3 = nn.Conv2d(64, 64, 4, stride=2)
-        self.embedding = nn.Embedding(vocabulary, embedding)
-        self.gru = nn.GRU(embedding, hidden, batch_first=True)
-        with torch.no_grad():
-            probe = self.features(torch.zeros(1, 3, height, width))
-        channels, positions = probe.shape[1], probe.shape[2] * probe.shape[3]
+        channels, positions = _add_encoder(self, vocabulary, height, width, embedding, hidden)
         if kind == "ga":
             self.attention = nn.Linear(hidden, channels)
             fc_in = channels * positions
@@ -88,14 +95,7 @@ class RaygateRecurrentNet(nn.Module):
                  max_steps: int = 30, actions: int = 3):
         super().__init__()
         self.kind, self.height, self.width = "ga-lstm", height, width
-        self.conv1 = nn.Conv2d(3, 128, 8, stride=4)
-        self.conv2 = nn.Conv2d(128, 64, 4, stride=2)
-        self.conv3 = nn.Conv2d(64, 64, 4, stride=2)
-        self.embedding = nn.Embedding(vocabulary, embedding)
-        self.gru = nn.GRU(embedding, hidden, batch_first=True)
-        with torch.no_grad():
-            probe = self.features(torch.zeros(1, 3, height, width))
-        channels, positions = probe.shape[1], probe.shape[2] * probe.shape[3]
+        channels, positions = _add_encoder(self, vocabulary, height, width, embedding, hidden)
         self.attention = nn.Linear(hidden, channels)
         self.time_emb_layer = nn.Embedding(max_steps + 1, time_embedding)
         self.linear = nn.Linear(channels * positions, linear)
