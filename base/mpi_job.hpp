@@ -43,8 +43,9 @@ class Group {
 // Finalises MPI if it was initialised (after the job's last collective call).
 void finish();
 
-// Stops every rank of the whole job with `code` (MPI_Abort on the world, in a Group too): one failing rank must not leave the
-// others waiting in a collective call. A job of one process just exits.
+// Stops every rank of the whole job with `code` (MPI_Abort on the world, in a Group too):
+// one failing rank must not leave the others waiting in a collective call. A job of one
+// process just exits.
 [[noreturn]] void abort_job(int code);
 
 // Element-wise sums over the ranks, the result on every rank.
