@@ -7,6 +7,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "base/fnv1a.hpp"
 #include "base/mpi_job.hpp"
 #include "train/nn/threads.hpp"
 
@@ -15,12 +16,6 @@ namespace {
 
 void say(bool on, const std::string& text) {
   if (on) std::fprintf(stderr, "table: %s\n", text.c_str());
-}
-
-uint64_t fnv1a(const std::string& text) {
-  uint64_t h = 0xcbf29ce484222325ull;
-  for (unsigned char c : text) h = (h ^ c) * 0x100000001b3ull;
-  return h;
 }
 
 // "rank 2", "ranks 0-1".
@@ -61,7 +56,8 @@ TableResult run_table_mpi(const TableRunOptions& options) {
       all += name + "\n";
     }
   // Every rank must split the same cells: a folder not shared would give each its own.
-  if (mpi::broadcast(fnv1a(all)) != fnv1a(all))
+  const uint64_t digest = fnv1a(all.data(), all.size());
+  if (mpi::broadcast(digest) != digest)
     throw std::runtime_error("finds other cells left to train in " + options.out_dir +
                              " than rank 0 does (--out must be a folder every rank shares)");
 

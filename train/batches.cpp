@@ -121,10 +121,18 @@ Random epoch_random(uint64_t seed, uint64_t purpose, int epoch) {
   return Random(splitmix64(x));
 }
 
-std::vector<StateRef> shuffled(const std::vector<StateRef>& states, uint64_t seed, int epoch) {
+std::vector<size_t> shuffled_order(size_t count, uint64_t seed, int epoch) {
   Random rng = epoch_random(seed, 0x73687566666c65ull, epoch);  // "shuffle"
-  std::vector<StateRef> out = states;
-  for (size_t i = out.size(); i > 1; --i) std::swap(out[i - 1], out[rng.below(i)]);
+  std::vector<size_t> order(count);
+  for (size_t i = 0; i < count; ++i) order[i] = i;
+  for (size_t i = count; i > 1; --i) std::swap(order[i - 1], order[rng.below(i)]);
+  return order;
+}
+
+std::vector<StateRef> shuffled(const std::vector<StateRef>& states, uint64_t seed, int epoch) {
+  std::vector<StateRef> out;
+  out.reserve(states.size());
+  for (size_t i : shuffled_order(states.size(), seed, epoch)) out.push_back(states[i]);
   return out;
 }
 

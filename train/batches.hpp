@@ -65,8 +65,11 @@ DataSplit split_by_episode(const TrainingData& data, double validation_fraction,
 // on (seed, purpose, epoch), so exact resume needs no RNG state.
 Random epoch_random(uint64_t seed, uint64_t purpose, int epoch);
 
-// The order of `states` for one epoch: a Fisher-Yates shuffle seeded by (seed, epoch), so
-// an epoch's order depends only on these (exact resume needs no RNG state beyond them).
+// One epoch's order of `count` items (states, or the recurrent network's episodes): a
+// Fisher-Yates shuffle seeded by (seed, epoch), so an epoch's order depends only on these
+// (exact resume needs no RNG state beyond them).
+std::vector<size_t> shuffled_order(size_t count, uint64_t seed, int epoch);
+// `states` in shuffled_order.
 std::vector<StateRef> shuffled(const std::vector<StateRef>& states, uint64_t seed, int epoch);
 
 // Which of an epoch's `count` training samples are shown mirrored (1) or as recorded (0):

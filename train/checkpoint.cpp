@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "base/atomic_file.hpp"
+#include "base/fnv1a.hpp"
 #include "dataset/hdf5_file.hpp"
 
 namespace raygate::train {
@@ -20,15 +21,7 @@ namespace {
 namespace h5 = dataset::h5;
 
 // FNV-1a over the tensor's bytes: detects a flipped bit in a stored tensor.
-uint64_t checksum(const std::vector<float>& v) {
-  uint64_t h = 0xcbf29ce484222325ull;
-  const auto* p = reinterpret_cast<const unsigned char*>(v.data());
-  for (size_t i = 0, n = v.size() * sizeof(float); i < n; ++i) {
-    h ^= p[i];
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
+uint64_t checksum(const std::vector<float>& v) { return fnv1a(v.data(), v.size() * sizeof(float)); }
 
 std::string shape_text(const std::vector<uint64_t>& s) {
   std::string out = "[";

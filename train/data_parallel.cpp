@@ -3,18 +3,13 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "base/fnv1a.hpp"
 #include "base/mpi_job.hpp"
 
 namespace raygate::train {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-uint64_t fnv1a(const void* data, size_t bytes, uint64_t h = 0xcbf29ce484222325ull) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (size_t i = 0; i < bytes; ++i) h = (h ^ p[i]) * 0x100000001b3ull;
-  return h;
-}
 
 }  // namespace
 
@@ -82,7 +77,7 @@ void DataParallel::require_same_weights(const RMSProp<float>& optimiser, int epo
 }
 
 uint64_t weights_digest(const RMSProp<float>& optimiser) {
-  uint64_t h = fnv1a(nullptr, 0);
+  uint64_t h = kFnv1aBasis;
   const auto& params = optimiser.parameters();
   for (const nn::Parameter<float>* p : params) h = fnv1a(p->value.data(), p->value.size() * sizeof(float), h);
   for (const std::string& kind : optimiser.state_kinds())

@@ -26,10 +26,10 @@ BatchPlan episode_plan(const std::vector<std::vector<StateRef>>& episodes, int b
                        uint64_t seed, int epoch) {
   if (batch < 1) throw std::invalid_argument("batch size must be positive");
   std::vector<size_t> order(episodes.size());
-  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   if (shuffle) {
-    Random rng = epoch_random(seed, 0x73687566666c65ull, epoch);  // "shuffle", as for states
-    for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[rng.below(i)]);
+    order = shuffled_order(episodes.size(), seed, epoch);
+  } else {
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   }
   const std::vector<uint8_t> flips = mirror ? mirror_plan(episodes.size(), seed, epoch) : std::vector<uint8_t>();
   BatchPlan plan;

@@ -11,6 +11,7 @@
 #include "base/atomic_file.hpp"
 #include "dataset/hdf5_file.hpp"
 #include "train/batches.hpp"
+#include "train/batch_forward.hpp"
 #include "train/checkpoint.hpp"
 #include "train/episode_batches.hpp"
 #include "train/learned_policy.hpp"
@@ -21,21 +22,23 @@ namespace raygate::train {
 
 namespace {
 
-// One batch through a network: its probabilities [size, 3], and its attention [size, 64]
-// (null for Concat). The recurrent network runs each episode of the batch from its start.
+constexpr int kGates = GatedEncoder<float>::kGates;
+
+// One batch through a network (train/batch_forward.hpp): its probabilities [size, 3], and
+// its attention [size, 64] (null for Concat).
 struct Pass {
   const float* probabilities = nullptr;
   const float* attention = nullptr;
 };
 
 Pass run(Model& model, const Batch& b, std::vector<float>&) {
-  model.forward(b.images.data(), b.tokens, b.layout);
+  forward(model, b);
   return {model.probabilities(), model.attention()};
 }
 
 Pass run(RecurrentModel& model, const Batch& b, std::vector<float>& rows) {
-  model.forward(b.images.data(), episode_instructions(b), b.lengths, b.layout);
-  const size_t gates = 64;  // one gate vector per episode, shown at each of its steps
+  forward(model, b);
+  const size_t gates = kGates;  // one gate vector per episode, shown at each of its steps
   rows.resize(static_cast<size_t>(b.size) * gates);
   size_t row = 0;
   for (size_t e = 0; e < b.lengths.size(); ++e)
@@ -48,7 +51,7 @@ template <class Net>
 PredictResult predict_with(const PredictOptions& o, const Checkpoint& ckpt, const TrainingData& data, Net& model,
                            BatchPlan plan) {
   const int classes = model.config().actions;
-  const int gates = 64;  // conv3's channels
+  const int gates = kGates;
   const uint64_t n = data.num_states();
   std::vector<float> scratch;
 

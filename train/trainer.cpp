@@ -14,6 +14,7 @@
 
 #include "base/mpi_job.hpp"
 #include "generator/random.hpp"
+#include "train/batch_forward.hpp"
 #include "train/batches.hpp"
 #include "train/checkpoint.hpp"
 #include "train/data_parallel.hpp"
@@ -257,13 +258,6 @@ std::unique_ptr<Prepared> prepare_data(const TrainOptions& options, int threads,
     for (char k : v) result.validation_episodes += k;
   result.train_episodes = data.num_episodes() - result.validation_episodes;
   return p;
-}
-
-// A batch through the network: a feed-forward one sees each sample alone, the recurrent one
-// each episode of the batch from its first step.
-void forward(Model& model, const Batch& b) { model.forward(b.images.data(), b.tokens, b.layout, b.frame_of); }
-void forward(RecurrentModel& model, const Batch& b) {
-  model.forward(b.images.data(), episode_instructions(b), b.lengths, b.layout);
 }
 
 // Each rank validates its piece of every batch; the sums are the whole job's.

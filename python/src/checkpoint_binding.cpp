@@ -19,35 +19,21 @@ void write_checkpoint(const std::string& path, const std::string& kind, int heig
                       const py::dict& sizes, const std::vector<std::pair<std::string, FloatArray>>& tensors,
                       int epoch, const std::string& train_config_json) {
   as_value_error([&] {
+    // The sizes are read back as the CLI reads a checkpoint's model_config, with its checks.
+    nlohmann::json config = nlohmann::json::object();
+    for (const auto& [key, value] : sizes) config[key.cast<std::string>()] = value.cast<int>();
     const train::ModelKind model_kind = train::parse_model_kind(kind);
-    auto take = [&](std::initializer_list<std::pair<const char*, int*>> fields) {
-      for (auto [key, field] : fields)
-        if (sizes.contains(key)) *field = sizes[key].cast<int>();
-    };
-    train::ModelConfig m;
-    train::RecurrentConfig r;
-    if (train::is_recurrent(model_kind)) {
-      r.height = height;
-      r.width = width;
-      r.vocabulary = static_cast<int>(train::model_vocabulary().size());
-      take({{"embedding", &r.embedding}, {"hidden", &r.hidden}, {"linear", &r.linear}, {"lstm", &r.lstm},
-            {"time_embedding", &r.time_embedding}, {"max_steps", &r.max_steps}, {"actions", &r.actions}});
-      r.validate();
-    } else {
-      m.kind = model_kind;
-      m.height = height;
-      m.width = width;
-      m.vocabulary = static_cast<int>(train::model_vocabulary().size());
-      take({{"embedding", &m.embedding}, {"hidden", &m.hidden}, {"fc", &m.fc}, {"actions", &m.actions}});
-      m.validate();
-    }
+    const bool recurrent = train::is_recurrent(model_kind);
     train::Checkpoint c;
     c.model_kind = train::model_kind_name(model_kind);
     c.vocabulary = train::model_vocabulary();
     c.height = height;
     c.width = width;
+    c.model_config_json = config.dump();
+    const train::ModelConfig m = recurrent ? train::ModelConfig() : train::model_config_of(path, c);
+    const train::RecurrentConfig r = recurrent ? train::recurrent_config_of(path, c) : train::RecurrentConfig();
     c.epoch = epoch;
-    c.model_config_json = train::is_recurrent(model_kind) ? r.to_json() : m.to_json();
+    c.model_config_json = recurrent ? r.to_json() : m.to_json();
     c.train_config_json = train_config_json;
     c.tool_version = RAYGATE_VERSION;
     for (const auto& [name, a] : tensors) {
@@ -57,7 +43,7 @@ void write_checkpoint(const std::string& path, const std::string& kind, int heig
       c.parameters.push_back(std::move(t));
     }
     // The network the CLI will build: every name and shape must fit it.
-    if (train::is_recurrent(model_kind)) {
+    if (recurrent) {
       train::RecurrentModel model(r);
       train::load_parameters(path, c, model);
     } else {
