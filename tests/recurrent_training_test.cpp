@@ -115,12 +115,10 @@ TEST_F(TrainerTest, RecurrentTrainingRefusesPerStateSettingsByName) {
   const std::string d = dataset("d", 1, 4, 4);
   TrainOptions o = options(d, path("c.h5"));
   o.model = ModelKind::ga_lstm;
-  o.config = TrainConfig();  // relabel 0.5, 4 instructions per frame, repeats dropped
+  o.config = TrainConfig();  // 4 instructions per frame, repeats dropped
   const std::string msg = error_of([&] { train(o); });
-  EXPECT_TRUE(contains(msg, "relabel must be 0")) << msg;
+  EXPECT_TRUE(contains(msg, "frame_instructions must be 1")) << msg;
   EXPECT_TRUE(contains(msg, "whole episodes")) << msg;
-  o.config.relabel = 0;
-  EXPECT_TRUE(contains(error_of([&] { train(o); }), "frame_instructions must be 1"));
   o.config.frame_instructions = 1;
   EXPECT_TRUE(contains(error_of([&] { train(o); }), "drop_repeats must be off"));
   EXPECT_FALSE(fs::exists(path("c.h5")));

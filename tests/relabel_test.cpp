@@ -17,6 +17,8 @@
 #include "oracle/oracle.hpp"
 #include "tests/scratch_test.hpp"
 #include "train/batches.hpp"
+#include "train/checkpoint.hpp"
+#include "train/episode_batches.hpp"
 #include "train/relabel.hpp"
 #include "train/trainer.hpp"
 #include "tests/earlier_settings.hpp"
@@ -234,6 +236,66 @@ TEST_F(RelabelTest, BatchesShowThePlannedChoice) {
       EXPECT_EQ(b.tokens[k], catalog.instruction(c.instruction_id).tokens);
     }
   EXPECT_EQ(i, states.size());
+}
+
+// The recurrent network's batches: one draw per episode, shown at each of its steps, so an
+// episode keeps one instruction and that instruction's labels from start to end.
+TEST_F(RelabelTest, AWholeEpisodeKeepsOneChoiceAtEveryStep) {
+  const Catalog& catalog = Catalog::standard();
+  const train::TrainingData data({shard(Mode::Easy, 12)});
+  const train::Relabels relabels(data, 1);
+  const auto episodes = train::episodes_of(data, data.all_states());
+  train::BatchPlan plan = train::episode_plan(episodes, 16, true, false, 5, 0);
+  const auto choices = train::episode_relabel_plan(relabels, plan.states, plan.episode_lengths, 0.5, 5, 0);
+  EXPECT_EQ(choices, train::episode_relabel_plan(relabels, plan.states, plan.episode_lengths, 0.5, 5, 0));
+  for (uint32_t c : train::episode_relabel_plan(relabels, plan.states, plan.episode_lengths, 0, 5, 0)) EXPECT_EQ(c, 0u);
+  size_t first = 0, relabelled = 0, kept = 0;
+  for (uint32_t n : plan.episode_lengths) {
+    ASSERT_LT(choices[first], relabels.choices(plan.states[first]).size());
+    for (size_t i = first; i < first + n; ++i) EXPECT_EQ(choices[i], choices[first]) << "one choice per episode";
+    (choices[first] != 0 ? relabelled : kept) += 1;
+    first += n;
+  }
+  EXPECT_GT(relabelled, 0u);
+  EXPECT_GT(kept, 0u);
+  EXPECT_THROW(train::episode_relabel_plan(relabels, plan.states, {1}, 0.5, 5, 0), std::invalid_argument);
+
+  const std::vector<train::StateRef> states = plan.states;
+  plan.prefetch = false;
+  plan.relabels = &relabels;
+  plan.relabel_choice = choices;
+  train::BatchStream stream(data, std::move(plan));
+  train::Batch b;
+  size_t i = 0;
+  while (stream.next(b)) {
+    const auto instructions = train::episode_instructions(b);
+    size_t row = 0;
+    for (size_t e = 0; e < b.lengths.size(); ++e)
+      for (int t = 0; t < b.lengths[e]; ++t, ++row, ++i) {
+        const auto& c = relabels.choices(states[i])[choices[i]];
+        EXPECT_EQ(b.labels[row], c.label);
+        EXPECT_EQ(instructions[e], catalog.instruction(c.instruction_id).tokens);
+      }
+  }
+  EXPECT_EQ(i, states.size());
+}
+
+// ga-lstm trains with relabelled episodes (TrainConfig::relabel) and records the share.
+TEST_F(RelabelTest, TheRecurrentNetworkTrainsOnRelabelledEpisodes) {
+  train::TrainOptions o;
+  o.model = train::ModelKind::ga_lstm;
+  o.config = train::TrainConfig().whole_episodes();
+  o.config.relabel = 0.5;
+  o.config.epochs = 1;
+  o.config.val_fraction = 0.2;
+  o.data = {shard(Mode::Easy, 6)};
+  o.out = path("r.h5");
+  o.threads = 1;
+  o.progress = false;
+  const train::TrainResult r = train::train(o);
+  ASSERT_EQ(r.epochs_done, 1);
+  EXPECT_TRUE(std::isfinite(r.epochs.back().train_loss));
+  EXPECT_EQ(train::TrainOptions::from_json(train::load_checkpoint_header(o.out).train_config_json).config.relabel, 0.5);
 }
 
 // More instructions per frame: each state's frame appears once in the batch, followed by

@@ -209,7 +209,12 @@ BatchStream::BatchStream(const TrainingData& data, BatchPlan plan)
         throw std::invalid_argument("episode batch ends must rise to the number of episodes");
     if (batch_ends_.empty() || batch_ends_.back() != episode_lengths_.size())
       throw std::invalid_argument("episode batches must end at the last episode");
-    if (relabels_) throw std::invalid_argument("whole-episode batches are shown with their recorded instructions");
+    if (extra_ > 0) throw std::invalid_argument("whole-episode batches show one instruction per frame");
+    if (relabels_)
+      for (size_t e = 0; e < episode_lengths_.size(); ++e)
+        for (size_t i = episode_first_[e] + 1; i < episode_first_[e + 1]; ++i)
+          if (relabel_choice_[i] != relabel_choice_[episode_first_[e]])
+            throw std::invalid_argument("an episode must show one relabelled choice at all its steps");
   }
   if (prefetch_ && num_batches() > 0) worker_ = std::thread([this] { produce(); });
 }

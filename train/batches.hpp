@@ -132,6 +132,8 @@ struct BatchPlan {
   // `states` holds episodes one after another in step order, episode_lengths[k] states each,
   // and batch j holds episodes [batch_ends[j-1], batch_ends[j]) (from 0 for the first);
   // batch_size is then unused, and a part takes a contiguous share of each batch's episodes.
+  // An episode shows one relabelled choice at every step (episode_relabel_plan) and one
+  // instruction per frame (extra 0).
   std::vector<uint32_t> episode_lengths;
   std::vector<uint32_t> batch_ends;
 };

@@ -192,6 +192,28 @@ std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<S
   return plan;
 }
 
+std::vector<uint32_t> episode_relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states,
+                                           const std::vector<uint32_t>& episode_lengths, double share, uint64_t seed,
+                                           int epoch) {
+  Random rng = epoch_random(seed, 0x72656c6162656cull, epoch);  // "relabel"
+  std::vector<uint32_t> plan(states.size(), 0);
+  size_t first = 0;
+  for (const uint32_t length : episode_lengths) {
+    if (length == 0 || first + length > states.size())
+      throw std::invalid_argument("episode_relabel_plan: episode lengths do not cover the states");
+    const size_t others = relabels.choices(states[first]).size() - 1;
+    for (size_t i = first + 1; i < first + length; ++i)
+      if (relabels.choices(states[i]).size() != others + 1)
+        throw std::invalid_argument("episode_relabel_plan: an episode's states have different choices");
+    const bool relabel = rng.uniform(0, 1) < share;  // drawn for every episode: the stream stays aligned
+    const uint64_t pick = rng.below(others > 0 ? others : 1);
+    if (relabel && others > 0) std::fill(plan.begin() + first, plan.begin() + first + length, 1 + pick);
+    first += length;
+  }
+  if (first != states.size()) throw std::invalid_argument("episode_relabel_plan: episode lengths do not cover the states");
+  return plan;
+}
+
 std::vector<uint32_t> extra_choices(const Relabels& relabels, const std::vector<StateRef>& states,
                                     const std::vector<uint32_t>& plan, int extra, uint64_t seed, int epoch) {
   if (plan.size() != states.size()) throw std::invalid_argument("extra_choices: one plan entry per state");

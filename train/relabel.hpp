@@ -56,6 +56,14 @@ class Relabels {
 std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states, double share,
                                    uint64_t seed, int epoch);
 
+// The same for whole-episode batches (BatchPlan::episode_lengths: consecutive runs of
+// `states`): one draw per episode, its choice shown at every step, so an episode keeps one
+// instruction and the oracle's labels towards that instruction's object. An episode's
+// states share their scene, so their choices name the same targets in the same order.
+std::vector<uint32_t> episode_relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states,
+                                           const std::vector<uint32_t>& episode_lengths, double share, uint64_t seed,
+                                           int epoch);
+
 // "No choice" in extra_choices' table (a state with fewer choices than asked for).
 inline constexpr uint32_t kNoChoice = 0xffffffffu;
 

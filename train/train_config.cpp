@@ -90,7 +90,6 @@ TrainConfig TrainConfig::whole_episodes() const {
 
 void TrainConfig::require_whole_episodes() const {
   const std::string why = " it cuts episodes apart, and ga-lstm trains on whole episodes";
-  if (relabel != 0) throw SettingError("relabel", " must be 0:" + why);
   if (frame_instructions != 1) throw SettingError("frame_instructions", " must be 1:" + why);
   if (drop_repeats) throw SettingError("drop_repeats", " must be off:" + why);
 }

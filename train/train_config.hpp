@@ -67,8 +67,9 @@ struct TrainConfig {
                   "needs the direct oracle's labels, which are mirror-symmetric"},
           &TrainConfig::mirror);
     visit(Setting{"relabel",
-                  "Share of training states shown, per epoch, with another training instruction that picks out one "
-                  "object of the scene, labelled with the oracle's action towards that object",
+                  "Share of training states (ga-lstm: whole episodes) shown, per epoch, with another training "
+                  "instruction that picks out one object of the scene, labelled with the oracle's action towards that "
+                  "object",
                   0, 1},
           &TrainConfig::relabel);
     visit(Setting{"frame_instructions",
@@ -86,8 +87,8 @@ struct TrainConfig {
 
   // The paper's recipe: Huber loss at lr 7e-4, batch 32, 10 epochs, no augmentation.
   static TrainConfig paper();
-  // These settings without the per-state ones that cut an episode apart (relabel,
-  // frame_instructions, drop_repeats): what the recurrent network, which trains on whole
+  // These settings without the per-state ones that cut an episode apart (frame_instructions,
+  // drop_repeats) and without relabelling: what the recurrent network, which trains on whole
   // episodes, takes. TrainConfig().whole_episodes() is its measured default.
   TrainConfig whole_episodes() const;
   // Throws SettingError naming the first per-state setting that is on.

@@ -367,7 +367,9 @@ std::pair<double, size_t> train_epoch(const TrainOptions& options, const Prepare
   plan.parts = mpi::job().size;
   if (p.relabels) {
     plan.relabels = p.relabels.get();
-    plan.relabel_choice = relabel_plan(*p.relabels, plan.states, c.relabel, options.seed, epoch);
+    plan.relabel_choice =
+        p.episodes ? episode_relabel_plan(*p.relabels, plan.states, plan.episode_lengths, c.relabel, options.seed, epoch)
+                   : relabel_plan(*p.relabels, plan.states, c.relabel, options.seed, epoch);
     plan.extra = c.frame_instructions - 1;
     if (plan.extra > 0)
       plan.extra_choice = extra_choices(*p.relabels, plan.states, plan.relabel_choice, plan.extra, options.seed, epoch);
