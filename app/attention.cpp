@@ -24,11 +24,11 @@ void add_attention(CLI::App& root) {
   auto f = std::make_shared<AttentionFlags>();
   auto* cmd = root.add_subcommand(
       "attention",
-      "Gated-Attention analysis of a GA checkpoint: the 64-d attention vector of each of the 70 instructions (it "
+      "Gated-Attention analysis of a GA or ga-lstm checkpoint: the 64-d attention vector of each of the 70 instructions (it "
       "depends only on the instruction) as a heatmap PNG, rows grouped by object type and colour, zero-shot test "
       "instructions marked; and L2-regularised logistic probes (fitted with Ceres on the train instructions) "
       "naming the dimensions that best predict each colour, type and size word, printed and written as JSON");
-  cmd->add_option("--checkpoint", f->checkpoint, "GA checkpoint (.h5)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--checkpoint", f->checkpoint, "GA or ga-lstm checkpoint (.h5)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", f->out, "Heatmap PNG to write")->required();
   cmd->add_option("--json", f->json_out, "Probe report JSON (default: beside the PNG, <out>.json)");
   cmd->add_option("--l2", f->l2, "Probe L2 strength (on centred attention values)")

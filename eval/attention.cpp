@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "train/checkpoint.hpp"
+#include "train/gated_encoder.hpp"
 #include "train/model_state.hpp"
 
 namespace raygate::eval {
@@ -226,33 +227,50 @@ std::string probes_to_text(const std::vector<AttributeProbe>& probes) {
   return s.str();
 }
 
-std::vector<AttentionRow> attention_vectors(const std::string& checkpoint_path, const Catalog& catalog) {
-  const train::Checkpoint header = train::load_checkpoint_header(checkpoint_path);
-  if (header.model_kind != "ga")
-    throw train::CheckpointError(checkpoint_path + ": has no attention vectors: the checkpoint is a " +
-                                 header.model_kind + " model, expected ga (Gated-Attention)");
-  std::unique_ptr<train::Model> model = train::load_model(checkpoint_path);
-  const int h = model->config().height, w = model->config().width;
+namespace {
+
+// The gates of a chunk of instructions: one sample (GA) or one one-step episode (ga-lstm) each.
+const float* gates_of(train::Model& model, const float* frames, const std::vector<std::vector<int>>& tokens) {
+  model.forward(frames, tokens, train::FrameLayout::hwc);
+  return model.attention();
+}
+
+const float* gates_of(train::RecurrentModel& model, const float* frames, const std::vector<std::vector<int>>& tokens) {
+  model.forward(frames, tokens, std::vector<int>(tokens.size(), 1), train::FrameLayout::hwc);
+  return model.attention();
+}
+
+template <class Net>
+std::vector<AttentionRow> gates_by_instruction(Net& model, const Catalog& catalog) {
+  const int h = model.config().height, w = model.config().width;
   // The gates depend only on the instruction: any frame will do, so feed black ones, a few
   // instructions at a time to bound the activations' memory.
   constexpr int kChunk = 8;
+  constexpr int kDims = train::GatedEncoder<float>::kGates;
   std::vector<float> frames(static_cast<size_t>(kChunk) * h * w * 3, 0.0f);
   std::vector<AttentionRow> rows;
   const auto& all = catalog.instructions();
   for (size_t first = 0; first < all.size(); first += kChunk) {
     std::vector<std::vector<int>> tokens;
     for (size_t i = first; i < std::min(all.size(), first + kChunk); ++i) tokens.push_back(all[i].tokens);
-    model->forward(frames.data(), tokens, train::FrameLayout::hwc);
-    const float* a = model->attention();
-    const int dims = 64;
+    const float* a = gates_of(model, frames.data(), tokens);
+    if (!a) throw std::logic_error("attention: the network has no gates");
     for (size_t k = 0; k < tokens.size(); ++k) {
-      AttentionRow r;
-      r.instruction_id = all[first + k].id;
-      r.values.assign(a + k * dims, a + (k + 1) * dims);
-      rows.push_back(std::move(r));
+      rows.push_back({all[first + k].id, std::vector<float>(a + k * kDims, a + (k + 1) * kDims)});
     }
   }
   return rows;
+}
+
+}  // namespace
+
+std::vector<AttentionRow> attention_vectors(const std::string& checkpoint_path, const Catalog& catalog) {
+  const train::Checkpoint header = train::load_checkpoint_header(checkpoint_path);
+  if (header.model_kind == "ga-lstm") return gates_by_instruction(*train::load_recurrent_model(checkpoint_path), catalog);
+  if (header.model_kind != "ga")
+    throw train::CheckpointError(checkpoint_path + ": has no attention vectors: the checkpoint is a " +
+                                 header.model_kind + " model, expected ga or ga-lstm (Gated-Attention)");
+  return gates_by_instruction(*train::load_model(checkpoint_path), catalog);
 }
 
 }  // namespace raygate::eval

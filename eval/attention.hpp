@@ -1,5 +1,5 @@
 #pragma once
-// The Gated-Attention vectors of a GA checkpoint, one per instruction (the vector depends
+// The Gated-Attention vectors of a GA or ga-lstm checkpoint, one per instruction (the vector depends
 // only on the instruction): a heatmap like the paper's Figure 5, and linear probes telling
 // which of the 64 dimensions predict the colour, type and size word an instruction names.
 #include <string>
@@ -19,8 +19,8 @@ struct AttentionRow {
 };
 
 // The attention vector of every instruction of the catalog (catalog order), computed by the
-// GA network of the checkpoint. Throws train::CheckpointError naming the file for a concat
-// checkpoint ("has no attention: ... is a concat model, expected ga").
+// GA or ga-lstm network of the checkpoint. Throws train::CheckpointError naming the file for
+// a concat checkpoint ("has no attention vectors: ... is a concat model, expected ga or ga-lstm").
 std::vector<AttentionRow> attention_vectors(const std::string& checkpoint_path,
                                             const Catalog& catalog = Catalog::standard());
 

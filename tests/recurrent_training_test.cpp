@@ -3,6 +3,7 @@
 // through a DAgger mixture, and predict.
 #include <map>
 
+#include "eval/attention.hpp"
 #include "generator/mixture_policy.hpp"
 #include "tests/trainer_fixture.hpp"
 #include "train/episode_batches.hpp"
@@ -250,6 +251,39 @@ TEST_F(TrainerTest, PredictRunsTheRecurrentNetworkEpisodeByEpisode) {
     }
   }
   EXPECT_EQ(row, 12u);
+}
+
+// `raygate attention` reads a ga-lstm checkpoint's gates: per instruction, those its
+// network gives that instruction's episodes (any frames), and a concat one is refused.
+TEST_F(TrainerTest, AttentionReadsTheRecurrentNetworksGatesPerInstruction) {
+  const std::string d = dataset("d", 1, 3, 4);
+  TrainOptions o = recurrent_options(options(d, path("c.h5")));
+  o.config.epochs = 1;
+  train(o);
+  const std::vector<eval::AttentionRow> rows = eval::attention_vectors(path("c.h5"));
+  const auto& catalog = Catalog::standard().instructions();
+  ASSERT_EQ(rows.size(), catalog.size());
+  auto model = load_recurrent_model(path("c.h5"));
+  TrainingData data({d});
+  BatchPlan plan = episode_plan(episodes_of(data, data.all_states()), 1, false, false, 0, 0);
+  BatchStream stream(data, std::move(plan));
+  Batch b;
+  ASSERT_TRUE(stream.next(b));
+  float spread = 0;
+  for (size_t i : {size_t(0), size_t(17), catalog.size() - 1}) {
+    model->forward(b.images.data(), {catalog[i].tokens}, b.lengths, b.layout);
+    EXPECT_EQ(rows[i].instruction_id, catalog[i].id);
+    for (int k = 0; k < 64; ++k) EXPECT_NEAR(rows[i].values[k], model->attention()[k], 1e-6) << i << " " << k;
+    for (int k = 0; k < 64; ++k) spread = std::max(spread, std::fabs(rows[i].values[k] - rows[0].values[k]));
+  }
+  EXPECT_GT(spread, 1e-4f) << "instructions get gates of their own";
+
+  TrainOptions concat = options(d, path("concat.h5"));
+  concat.model = ModelKind::concat;
+  concat.config.epochs = 0;
+  train(concat);
+  const std::string msg = error_of([&] { eval::attention_vectors(path("concat.h5")); });
+  EXPECT_TRUE(contains(msg, "is a concat model, expected ga or ga-lstm")) << msg;
 }
 
 }  // namespace
