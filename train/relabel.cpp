@@ -180,16 +180,8 @@ double Relabels::mean_choices() const {
 
 std::vector<uint32_t> relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states, double share,
                                    uint64_t seed, int epoch) {
-  Random rng = epoch_random(seed, 0x72656c6162656cull, epoch);  // "relabel"
-  std::vector<uint32_t> plan(states.size(), 0);
-  for (size_t i = 0; i < states.size(); ++i) {
-    const std::vector<RelabelChoice>& choices = relabels.choices(states[i]);
-    const size_t others = choices.size() - 1;
-    const bool relabel = rng.uniform(0, 1) < share;  // drawn for every sample: the stream stays aligned
-    const uint64_t pick = rng.below(others > 0 ? others : 1);
-    if (relabel && others > 0) plan[i] = static_cast<uint32_t>(1 + pick);
-  }
-  return plan;
+  // Each state an episode of its own: the same draws, state by state.
+  return episode_relabel_plan(relabels, states, std::vector<uint32_t>(states.size(), 1), share, seed, epoch);
 }
 
 std::vector<uint32_t> episode_relabel_plan(const Relabels& relabels, const std::vector<StateRef>& states,
