@@ -95,8 +95,9 @@ void add_eval(CLI::App& root) {
     const AccuracyReport r = evaluate_accuracy(o, *policy, video.get(), video != nullptr);
     if (video) {
       const eval::VideoResult v = video->close();
+      const std::string fallback = v.fell_back ? " (no mp4 writer, " + v.why_fell_back + ": PNG strip instead)" : "";
       std::fprintf(stderr, "wrote %s: %d frames of %d episodes%s\n", v.path.c_str(), v.frames, video->episodes(),
-                   v.fell_back ? " (no mp4 writer: PNG strip instead)" : "");
+                   fallback.c_str());
     }
     if (f->json) {
       nlohmann::json j = r.to_json();

@@ -2,27 +2,22 @@
 
 #include <filesystem>
 #include <stdexcept>
-#include <vector>
-
-#include <opencv2/imgcodecs.hpp>
 
 #include "base/atomic_file.hpp"
+#include "eval/png.hpp"
 
 namespace raygate::eval {
 
 void write_image(const std::string& path, const cv::Mat& image) {
-  const std::string ending = std::filesystem::path(path).extension().string();
-  std::vector<uchar> bytes;
-  bool ok = false;
+  if (std::filesystem::path(path).extension() != ".png")
+    throw std::runtime_error("cannot write image " + path + ": raygate writes PNG images, name it *.png");
+  std::string bytes;
   try {
-    ok = !ending.empty() && cv::imencode(ending, image, bytes);
-  } catch (const cv::Exception&) {
-    ok = false;
+    bytes = encode_png(image);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error("cannot write image " + path + ": " + e.what());
   }
-  if (!ok)
-    throw std::runtime_error("cannot write image " + path + ": cannot encode it as " +
-                             (ending.empty() ? "(no ending)" : ending));
-  write_file_atomically(path, std::string(bytes.begin(), bytes.end()));
+  write_file_atomically(path, bytes);
 }
 
 }  // namespace raygate::eval

@@ -1,4 +1,4 @@
-// MP4 through OpenCV's VideoWriter (mp4v), or a PNG strip of tiles.
+// MP4 through the plugin (eval/mp4_plugin.hpp), or a PNG strip of tiles.
 #include "eval/video.hpp"
 
 #include <filesystem>
@@ -6,10 +6,9 @@
 #include <system_error>
 #include <utility>
 
-#include <opencv2/videoio.hpp>
-
 #include "base/atomic_file.hpp"
 #include "eval/image_file.hpp"
+#include "eval/mp4_plugin.hpp"
 #include "generator/map_view.hpp"
 
 namespace raygate::eval {
@@ -22,10 +21,10 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 // The video goes to a temporary sibling ending in .mp4 (OpenCV picks the container by the
 // ending) and is moved over the final name at close.
 struct FrameSink::Writer {
-  cv::VideoWriter video;
+  std::unique_ptr<Mp4Video> video;
   std::string temporary;
   ~Writer() {
-    video.release();
+    video.reset();
     std::error_code ec;
     if (!temporary.empty()) std::filesystem::remove(temporary, ec);
   }
@@ -44,14 +43,11 @@ FrameSink::FrameSink(const std::string& path, cv::Size frame_size, double fps, i
   if (ends_with(path, ".mp4")) {
     writer_ = std::make_unique<Writer>();
     writer_->temporary = temporary_path(path) + ".mp4";
-    bool ok = false;
-    try {  // a folder under the name could not be replaced at close
-      ok = !std::filesystem::is_directory(path) &&
-           writer_->video.open(writer_->temporary, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, frame_size, true);
-    } catch (const cv::Exception&) {
-      ok = false;
-    }
-    if (!ok) {  // no encoder or no writable path: keep the frames as a strip instead
+    if (std::filesystem::is_directory(path))  // a folder under the name could not be replaced at close
+      why_fell_back_ = path + " is a folder";
+    else
+      writer_->video = Mp4Video::open(writer_->temporary, fps, frame_size, &why_fell_back_);
+    if (!writer_->video) {  // no plugin, no encoder or no writable path: keep the frames as a strip instead
       writer_.reset();
       fell_back_ = true;
       path_ = png_path_for(path);
@@ -68,7 +64,7 @@ void FrameSink::add(const cv::Mat& frame) {
   if (frame.type() != CV_8UC3 || frame.size() != size_)
     throw std::invalid_argument("video frame must be " + std::to_string(size_.width) + "x" +
                                 std::to_string(size_.height) + " BGR");
-  if (writer_) writer_->video.write(frame);
+  if (writer_) writer_->video->write(frame);
   else strip_.push_back(frame.clone());
   ++frames_;
 }
@@ -76,9 +72,9 @@ void FrameSink::add(const cv::Mat& frame) {
 VideoResult FrameSink::close() {
   if (closed_) throw std::logic_error("video " + path_ + " is already closed");
   closed_ = true;
-  VideoResult r{path_, writer_ ? "mp4" : "png", frames_, fell_back_};
+  VideoResult r{path_, writer_ ? "mp4" : "png", frames_, fell_back_, why_fell_back_};
   if (writer_) {
-    writer_->video.release();
+    writer_->video.reset();
     const std::string temporary = std::exchange(writer_->temporary, "");
     writer_.reset();
     if (!std::filesystem::exists(temporary)) throw std::runtime_error("cannot write video " + path_);

@@ -1,6 +1,6 @@
 #pragma once
 // Episode recordings. A FrameSink writes equal-sized BGR frames either as an MP4 video
-// (OpenCV VideoWriter, fourcc mp4v) or as a PNG strip: the frames tiled left to right, top
+// (mp4v, through the plugin of eval/mp4_plugin.hpp) or as a PNG strip: the frames tiled left to right, top
 // to bottom, `columns` per row. An .mp4 path whose writer cannot open falls back to a PNG
 // strip beside it (same name, .png).
 #include <memory>
@@ -21,6 +21,7 @@ struct VideoResult {
   std::string format;  // "mp4" | "png"
   int frames = 0;
   bool fell_back = false;  // an .mp4 was asked for but the writer could not open
+  std::string why_fell_back;
 };
 
 class FrameSink {
@@ -46,6 +47,7 @@ class FrameSink {
   int frames_ = 0;
   bool closed_ = false;
   bool fell_back_ = false;
+  std::string why_fell_back_;
   struct Writer;
   std::unique_ptr<Writer> writer_;  // mp4
   std::vector<cv::Mat> strip_;  // png

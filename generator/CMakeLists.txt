@@ -1,5 +1,5 @@
 raygate_library(raygate_generator DEPS raygate_base raygate_data raygate_dataset nlohmann_json::nlohmann_json
-                opencv_core opencv_imgproc opencv_imgcodecs OpenMP::OpenMP_CXX)
+                opencv_core opencv_imgproc OpenMP::OpenMP_CXX)
 
 # Each vector kernel set is compiled for its own instruction set whatever the build's -march,
 # so that every build has all three and picks one at start-up by the CPU

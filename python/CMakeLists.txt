@@ -35,6 +35,8 @@ add_dependencies(raygate_python raygate_python_files)
 set(RAYGATE_PYTHON_INSTALL_DIR lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/site-packages
     CACHE PATH "Where cmake --install puts the package raygate (relative to the prefix)")
 install(TARGETS raygate_python LIBRARY DESTINATION ${RAYGATE_PYTHON_INSTALL_DIR}/raygate)
+# The MP4 plugin beside the extension, where eval/mp4_plugin.cpp looks first.
+install(TARGETS raygate_mp4 LIBRARY DESTINATION ${RAYGATE_PYTHON_INSTALL_DIR}/raygate)
 install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/raygate/ DESTINATION ${RAYGATE_PYTHON_INSTALL_DIR}/raygate
         FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)
 

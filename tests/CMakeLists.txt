@@ -4,6 +4,9 @@
 # (scripts/sanitize.sh), their code paths being covered there by the smaller suites.
 set(whole_run_suites dagger_test mpi_dagger_test mpi_generate_test mpi_table_test mpi_train_test
                      reliability_diskfull_test reliability_kill_test reliability_readers_test table_run_test)
+# The suites that read back the images and videos raygate writes, with OpenCV's own codecs
+# (raygate itself links neither: eval/png.hpp, eval/mp4_plugin.hpp).
+set(image_reading_suites png_test renderer_test table_test video_test)
 option(RAYGATE_WHOLE_RUN_TESTS "Build the whole-run suites (scripts/sanitize.sh leaves them out)" ON)
 find_package(GTest REQUIRED)
 include(GoogleTest)
@@ -16,6 +19,9 @@ foreach(src ${test_sources})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE raygate_bench raygate_eval raygate_train raygate_oracle
                         raygate_generator raygate_dataset raygate_base GTest::gtest GTest::gtest_main)
+  if(name IN_LIST image_reading_suites)
+    target_link_libraries(${name} PRIVATE opencv_imgcodecs opencv_videoio)
+  endif()
   target_compile_definitions(${name} PRIVATE RAYGATE_BINARY="$<TARGET_FILE:raygate>"
                              RAYGATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(${name} raygate)

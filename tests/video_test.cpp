@@ -37,7 +37,7 @@ TEST_F(VideoTest, Mp4HasEveryFrame) {
   FrameSink sink(path("episodes.mp4"), size, 4);
   for (int i = 0; i < 13; ++i) sink.add(fake_frame(i, size));
   VideoResult r = sink.close();
-  if (r.fell_back) GTEST_SKIP() << "this OpenCV build has no mp4v writer; the PNG fallback is tested below";
+  ASSERT_FALSE(r.fell_back) << r.why_fell_back;  // Debian's OpenCV writes mp4v through FFmpeg
   EXPECT_EQ(r.format, "mp4");
   EXPECT_EQ(r.frames, 13);
   cv::VideoCapture in(r.path);
@@ -78,6 +78,7 @@ TEST_F(VideoTest, Mp4ThatCannotOpenFallsBackToStrip) {
   for (int i = 0; i < 3; ++i) sink.add(fake_frame(i, size));
   VideoResult r = sink.close();
   EXPECT_TRUE(r.fell_back);
+  EXPECT_NE(r.why_fell_back.find("taken.mp4 is a folder"), std::string::npos) << r.why_fell_back;
   EXPECT_EQ(r.format, "png");
   EXPECT_EQ(r.path, path("taken.png"));
   cv::Mat strip = cv::imread(r.path, cv::IMREAD_COLOR);
