@@ -3,3 +3,8 @@ add_executable(raygate ${app_sources})
 target_link_libraries(raygate PRIVATE raygate_bench raygate_eval raygate_train raygate_oracle
                       raygate_generator raygate_dataset raygate_base CLI11::CLI11)
 set_target_properties(raygate PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# Instrumented, CLI11 (header-only, in every command's file) is most of this target's build
+# at -O1 and half as much at -O0; the commands' work runs in the libraries, which keep -O1.
+if(RAYGATE_SANITIZE)
+  target_compile_options(raygate PRIVATE -O0)
+endif()

@@ -4,9 +4,11 @@
 # CTest. Any sanitizer report fails the test it happens in (UBSan does not recover; ASan
 # aborts). By default the suites labelled whole-run (tests/CMakeLists.txt) are neither built
 # nor run: instrumented, their whole training runs alone take longer than the rest of the
-# suite.
+# suite. Nor are the four cases that check whole networks' arithmetic by finite differences
+# or 200 training steps: 100-200 s each instrumented (8 s plain), a third of the pass, and
+# their memory accesses are those of the layer and model cases that do run here.
 #
-#   scripts/sanitize.sh                       # every test but the whole-run suites (CI)
+#   scripts/sanitize.sh                       # every test but those above (CI)
 #   scripts/sanitize.sh --all                 # every test
 #   scripts/sanitize.sh 'reliability|dataset' # the test executables matching a regex
 #
@@ -45,6 +47,8 @@ t1=$(date +%s)
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=0:abort_on_error=1:detect_stack_use_after_return=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 export OMP_WAIT_POLICY=passive
+leave_out=()
+[ "$whole_run" = ON ] || leave_out=(-E '^(Model\.WholeNetworkGradientMatchesFiniteDifferences|RecurrentModel\.(GradientThroughTimeMatchesFiniteDifferences(CrossEntropy|Huber)|LearnsWhatOnlyAMemoryCanTell))$')
 set +e
 if [ -n "$filter" ]; then
   # CTest names tests Suite.Case; select those whose executable matched the filter.
@@ -56,12 +60,12 @@ names = [t["name"] for t in json.load(sys.stdin)["tests"]
 print("^(" + "|".join(re.escape(n) for n in names) + ")$")' "$filter")
   ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1800 -R "$regex"
 else
-  ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1800
+  ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1800 "${leave_out[@]}"
 fi
 rc=$?
 set -e
 t2=$(date +%s)
 scope=${filter:-all tests}
-[ "$whole_run" = ON ] || [ -n "$filter" ] || scope="all but whole-run"
+[ "$whole_run" = ON ] || [ -n "$filter" ] || scope="all but whole-run and whole-network arithmetic"
 echo "sanitize: build $((t1 - t0)) s, tests $((t2 - t1)) s ($scope), exit $rc"
 exit $rc
