@@ -23,8 +23,9 @@ foreach(src ${test_sources})
     target_link_libraries(${name} PRIVATE opencv_imgcodecs opencv_videoio)
   endif()
   # The suites' own code checks results; the work runs in the libraries, at the build's level.
-  # -O1 compiles the suites in 0.64 of -O3's time (docs/notes/2026-12-21-ci-compile-time.md).
-  target_compile_options(${name} PRIVATE -O1)
+  # -O1 compiles the suites in 0.64 of -O3's time, -O0 instrumented in about half of -O1's
+  # (docs/notes/2026-12-21-ci-compile-time.md).
+  target_compile_options(${name} PRIVATE $<IF:$<BOOL:${RAYGATE_SANITIZE}>,-O0,-O1>)
   target_compile_definitions(${name} PRIVATE RAYGATE_BINARY="$<TARGET_FILE:raygate>"
                              RAYGATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(${name} raygate)
