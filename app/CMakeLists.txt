@@ -7,8 +7,8 @@ target_link_libraries(raygate PRIVATE raygate_bench raygate_eval raygate_train r
 # (docs/notes/2026-12-21-ci-compile-time.md).
 set_target_properties(raygate PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}
                       UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
-# Instrumented, CLI11 (header-only, in every command's file) is most of this target's build
-# at -O1 and half as much at -O0; the commands' work runs in the libraries, which keep -O1.
+# Instrumented, -O0 compiles the commands in half of -O1's time; their work runs in the
+# libraries, which keep -O1.
 if(RAYGATE_SANITIZE)
   target_compile_options(raygate PRIVATE -O0)
 endif()
