@@ -2,6 +2,7 @@
 
 #include <dlfcn.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <stdexcept>
 #include <system_error>
@@ -29,11 +30,15 @@ std::vector<fs::path> plugin_places() {
   std::error_code ec;
   Dl_info info{};
   if (dladdr(reinterpret_cast<void*>(&plugin_places), &info) && info.dli_fname && *info.dli_fname)
-    places.push_back(fs::absolute(info.dli_fname, ec).parent_path() / kPluginName);
+    places.push_back(fs::absolute(info.dli_fname, ec).lexically_normal().parent_path() / kPluginName);
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) places.push_back(exe.parent_path() / kPluginName);
   places.emplace_back(RAYGATE_MP4_PLUGIN);
-  return places;
+  // The binary is also the running program: look in (and name) its folder once.
+  std::vector<fs::path> distinct;
+  for (const fs::path& place : places)
+    if (std::find(distinct.begin(), distinct.end(), place) == distinct.end()) distinct.push_back(place);
+  return distinct;
 }
 
 Plugin load_plugin() {
