@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # The Python environment of the raygate module: .venv over Debian's interpreter with its
 # site packages (python3-torch 1.13.1 was built for Debian's numpy 1.24, so numpy must stay
-# that one), plus the PyPI packages pinned to versions that accept numpy 1.24. Quiet and
-# quick when everything is present. CMake builds the module for .venv/bin/python.
+# that one), plus the PyPI packages pinned to versions that accept numpy 1.24 (Minari's
+# storage imports PIL: Debian's python3-pil). Quiet and quick when everything is present.
+# CMake builds the module for .venv/bin/python.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh python3-torch
+bash scripts/install-deps.sh python3-torch python3-pil
 venv=${RAYGATE_VENV:-.venv}
-pypi=(gymnasium==1.2.3)
+pypi=(gymnasium==1.2.3 minari==0.5.3)
 [ -x "$venv/bin/python" ] || /usr/bin/python3 -m venv --system-site-packages "$venv"
 # numpy is pinned to the installed Debian one so pip never replaces it under torch.
 numpy=$("$venv/bin/python" -c 'import numpy; print(numpy.__version__)')

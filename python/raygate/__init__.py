@@ -9,7 +9,8 @@ from .vec_env import VecEnv
 
 # The parts that need PyTorch load on first use, so `import raygate` stays light.
 _lazy = {"Dataset": ".dataset", "load_checkpoint": ".checkpoint", "save_checkpoint": ".checkpoint",
-         "RaygateNet": ".network", "RaygateRecurrentNet": ".network", "evaluate": ".evaluation"}
+         "RaygateNet": ".network", "RaygateRecurrentNet": ".network", "evaluate": ".evaluation",
+         "export_minari": ".minari_export"}
 
 
 def __getattr__(name):
@@ -19,7 +20,7 @@ def __getattr__(name):
     raise AttributeError(f"module 'raygate' has no attribute {name!r}")
 
 
-__all__ = ["Env", "VecEnv", "Dataset", "load_checkpoint", "save_checkpoint", "RaygateNet", "RaygateRecurrentNet", "evaluate", "ACTIONS", "MODES", "STREAMS", "episode_seed", "eval_stream", "vocabulary", "instructions"]
+__all__ = ["Env", "VecEnv", "Dataset", "load_checkpoint", "save_checkpoint", "RaygateNet", "RaygateRecurrentNet", "evaluate", "export_minari", "ACTIONS", "MODES", "STREAMS", "episode_seed", "eval_stream", "vocabulary", "instructions"]
 
 # gymnasium.make("raygate/Navigate-easy-v0", ...)
 for _mode in MODES:

@@ -17,6 +17,10 @@ def _text(v) -> str:
     return v.decode() if isinstance(v, bytes) else str(v)
 
 
+def _joined(parts: list) -> np.ndarray:
+    return np.concatenate(parts) if parts else np.zeros(0, np.int64)
+
+
 @dataclass(frozen=True)
 class Episode:
     """One recorded episode: its map seed, instruction and where its steps are."""
@@ -46,8 +50,10 @@ class Dataset(torch.utils.data.Dataset):
     len(ds) is the number of recorded states; ds[i] is (image, tokens, oracle_action):
     image a uint8 torch tensor [H, W, 3] (as stored; permute for a network), tokens an int64
     tensor padded with -1 to the longest instruction of the dataset, oracle_action an int64
-    scalar tensor. ds.episodes lists the episodes. Works with DataLoader(num_workers=...):
-    each worker process opens its own file handles.
+    scalar tensor. ds.episodes lists the episodes; ds.oracle_actions, ds.actions and
+    ds.actors hold every step's label, the action taken and who took it (0 the oracle, 1 a
+    DAgger learner). Works with DataLoader(num_workers=...): each worker process opens its
+    own file handles.
     """
 
     def __init__(self, path: str | os.PathLike):
@@ -62,7 +68,7 @@ class Dataset(torch.utils.data.Dataset):
             raise ValueError(f"{path}: no such dataset folder or shard")
         self.shards = shards
         self.episodes: list[Episode] = []
-        actions, offsets = [], [0]
+        oracle_actions, actions, actors, offsets = [], [], [], [0]
         self.height = self.width = None
         longest = 0
         for s in shards:
@@ -87,11 +93,14 @@ class Dataset(torch.utils.data.Dataset):
                         shard=s, row=r, seed=int(e["seed"][r]), mode=_text(e["mode"][r]), split=_text(e["split"][r]),
                         instruction=_text(e["instruction"][r]), tokens=t, outcome=_text(e["outcome"][r]),
                         length=int(lengths[r]), first_step=offsets[-1] + int(first[r])))
-                actions.append(f["oracle_action"][:].astype(np.int64))
+                oracle_actions.append(f["oracle_action"][:].astype(np.int64))
+                actions.append(f["action"][:].astype(np.int64))
+                actors.append(f["actor"][:].astype(np.int64))
                 episode_rows = f["episode"][:]
                 offsets.append(offsets[-1] + len(episode_rows))
                 self.vocabulary = json.loads(_text(f.attrs["vocabulary"])) if "vocabulary" in f.attrs else None
-        self.oracle_actions = np.concatenate(actions) if actions else np.zeros(0, np.int64)
+        # Per step: the oracle's label, the action taken and who took it (0 oracle, 1 learner).
+        self.oracle_actions, self.actions, self.actors = _joined(oracle_actions), _joined(actions), _joined(actors)
         self._offsets = np.asarray(offsets, dtype=np.int64)
         # Per step: the episode it belongs to (global episode number).
         self.step_episode = np.repeat(np.arange(len(self.episodes)), [ep.length for ep in self.episodes])
