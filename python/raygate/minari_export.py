@@ -9,11 +9,13 @@ Gymnasium id with that wrapper, so recover_environment() gives the same observat
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import sys
 
 import gymnasium as gym
+import h5py
 import numpy as np
 from gymnasium import spaces
 
@@ -53,16 +55,17 @@ class MinariObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs)
 
 def _world_of(dataset) -> dict:
     """The Env keyword arguments every shard of the dataset was recorded with."""
-    import h5py
-    import json
     worlds = {}
     for shard in dataset.shards:
         with h5py.File(shard, "r") as f:
             config = json.loads(f.attrs["config"])
-        gen, env = config["generation"], dict(config["env"])
-        oracle = gen["oracle"].removeprefix("oracle-")
-        worlds[shard] = {"mode": gen["mode"], "split": gen["split"], "stream": gen["seed_stream"], "oracle": oracle,
-                         "width": env.pop("width"), "height": env.pop("height"), "config": env}
+        try:
+            gen, env = config["generation"], dict(config["env"])
+            worlds[shard] = {"mode": gen["mode"], "split": gen["split"], "stream": gen["seed_stream"],
+                             "oracle": gen["oracle"].removeprefix("oracle-"), "width": env.pop("width"),
+                             "height": env.pop("height"), "config": env}
+        except KeyError as e:
+            raise ValueError(f"{shard}: its config attribute has no {e.args[0]!r}") from None
     first = next(iter(worlds.values()))
     for shard, world in worlds.items():
         if world != first:

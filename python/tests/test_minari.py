@@ -2,6 +2,7 @@
 minari.load_dataset, holds the shards' frames, actions, labels and lengths exactly, and
 recovers a raygate environment that replays its episodes."""
 import os
+import shutil
 import subprocess
 
 import h5py
@@ -103,6 +104,18 @@ def test_frames_that_do_not_replay_are_refused(run_dir, minari_root, tmp_path):
     with pytest.raises(ValueError, match="the replayed frame differs from the recorded one"):
         raygate.export_minari(copy, "changed-v0")
     assert not (minari_root / "changed-v0").exists()
+
+
+def test_shards_of_two_environments_are_refused(raygate_binary, run_dir, minari_root, tmp_path):
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    shutil.copy(sorted((run_dir / "data").glob("*.h5"))[0], mixed)
+    subprocess.run([raygate_binary, "generate", "--mode", "medium", "--episodes", "2", "--seed", "3", "--out",
+                    str(mixed), "--width", "76", "--height", "44", "--threads", "1", "--quiet"],
+                   check=True, capture_output=True)
+    with pytest.raises(ValueError, match="recorded with another mode .* a Minari dataset holds one environment"):
+        raygate.export_minari(mixed, "mixed-v0")
+    assert not (minari_root / "mixed-v0").exists()
 
 
 def test_command_line(run_dir, minari_root, capsys):
