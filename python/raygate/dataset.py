@@ -99,7 +99,6 @@ class Dataset(torch.utils.data.Dataset):
                 episode_rows = f["episode"][:]
                 offsets.append(offsets[-1] + len(episode_rows))
                 self.vocabulary = json.loads(_text(f.attrs["vocabulary"])) if "vocabulary" in f.attrs else None
-        # Per step: the oracle's label, the action taken and who took it (0 oracle, 1 learner).
         self.oracle_actions, self.actions, self.actors = _joined(oracle_actions), _joined(actions), _joined(actors)
         self._offsets = np.asarray(offsets, dtype=np.int64)
         # Per step: the episode it belongs to (global episode number).
