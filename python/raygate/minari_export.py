@@ -105,7 +105,7 @@ def _replay(env: gym.Env, dataset, number: int):
     # Infos, one per observation: the oracle's label and who acted at that state; the final
     # state has neither (-1).
     oracle = np.append(dataset.oracle_actions[steps.start:steps.stop], -1)
-    actor = np.append(dataset.actors[steps.start:steps.stop], -1).astype(np.int64)
+    actor = np.append(dataset.actors[steps.start:steps.stop], -1)
     stacked = {key: np.stack([o[key] for o in observations]) for key in ("image", "tokens")}
     stacked["instruction"] = [o["instruction"] for o in observations]
     return EpisodeBuffer(id=number, seed=run_seed, options=options, observations=stacked,
@@ -120,9 +120,9 @@ def export_minari(data: str | os.PathLike, dataset_id: str, *, author: str | Non
     """Writes the shards of `data` (a dataset folder or one shard) as the Minari dataset
     `dataset_id` under Minari's datasets folder (MINARI_DATASETS_PATH, else ~/.minari) and
     returns it as minari.MinariDataset (Minari warns when author and author_email are not
-    given). Every shard must come from one environment (mode,
-    split, seed stream, frame size, world settings). An id that exists is refused; if the
-    export fails, nothing of it is left."""
+    given). Every shard must come from one environment (mode, split, seed stream, oracle,
+    frame size, world settings). An id that exists is refused; if the export fails, nothing
+    of it is left."""
     import minari
     from minari.storage.datasets_root_dir import get_dataset_path
     from .dataset import Dataset
