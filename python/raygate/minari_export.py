@@ -129,13 +129,13 @@ def export_minari(data: str | os.PathLike, dataset_id: str, *, author: str | Non
 
     dataset = Dataset(data)
     world = _world_of(dataset)
-    if os.path.exists(get_dataset_path(dataset_id)):
-        raise ValueError(f"a Minari dataset {dataset_id!r} exists already ({get_dataset_path(dataset_id)})")
+    path = get_dataset_path(dataset_id)
+    if os.path.exists(path):
+        raise ValueError(f"a Minari dataset {dataset_id!r} exists already ({path})")
     env_id = f"raygate/Navigate-{world['mode']}-v0"
     env = MinariObservation(gym.make(env_id, **world))
     # recover_environment(eval_env=True): the maps `raygate eval` scores this split on.
     eval_env = MinariObservation(gym.make(env_id, **{**world, "stream": eval_stream(world["split"])}))
-    path = get_dataset_path(dataset_id)
     try:
         out = None
         for start in range(0, len(dataset.episodes), _EPISODES_PER_WRITE):
