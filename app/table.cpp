@@ -34,7 +34,7 @@ void add_table(CLI::App& root) {
       "95% Wilson intervals, the paper's numbers beside), accuracy.csv, accuracy.json and learning_curve.png. "
       "A preset with \"seeds\" runs every cell once per seed; accuracy.md then gives each cell's mean over seeds "
       "with their spread. Rerunning skips finished cells and resumes a killed one");
-  cmd->add_option("--config", f->config, "Experiment preset JSON (data/experiments/small.json, full.json)")
+  cmd->add_option("--config", f->config, "Experiment preset JSON (data/experiments/small.json, full.json, recurrent.json)")
       ->required();
   cmd->add_option("--out", f->out, "Results folder")->required();
   cmd->add_option("--threads", f->threads, "Threads (0 = all cores); with --jobs, each cell's (0: the cores shared out)")

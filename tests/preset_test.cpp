@@ -212,5 +212,33 @@ TEST(ExperimentConfigTest, PresetsParseAndBadKeysFail) {
   EXPECT_EQ(ExperimentConfig::from_json(c.to_json()).to_json(), c.to_json());
 }
 
+
+// The recurrent preset's cells are the full preset's DAgger GA cells with the recurrent
+// network, its whole-episode settings and its own epochs, option for option otherwise, so
+// its rows compare networks, not set-ups.
+TEST(ExperimentConfigTest, TheRecurrentPresetIsTheFullGridsDaggerGaWithTheLstm) {
+  const std::string dir = std::string(RAYGATE_SOURCE_DIR) + "/data/experiments/";
+  const ExperimentConfig recurrent = ExperimentConfig::load(dir + "recurrent.json");
+  const ExperimentConfig full = ExperimentConfig::load(dir + "full.json");
+  EXPECT_EQ(recurrent.models, std::vector<std::string>{"ga-lstm"});
+  EXPECT_EQ(recurrent.modes, full.modes);
+  EXPECT_EQ(recurrent.cell_seeds(), (std::vector<uint64_t>{1, 2, 3}));
+  EXPECT_EQ(cell_names(recurrent).size(), 9u);
+  EXPECT_EQ(recurrent.eval_episodes, full.eval_episodes);
+  EXPECT_EQ(recurrent.actions, full.actions);
+  for (const std::string& mode : full.modes) {
+    const train::DaggerOptions lstm = cell_options(recurrent, "dagger", "ga-lstm", mode, "run", 1, false);
+    train::DaggerOptions ga = cell_options(full, "dagger", "ga", mode, "run", 1, false);
+    EXPECT_EQ(lstm.model, train::ModelKind::ga_lstm);
+    EXPECT_EQ(lstm.train.relabel, 0) << mode;
+    EXPECT_EQ(lstm.train.frame_instructions, 1) << mode;
+    EXPECT_FALSE(lstm.train.drop_repeats) << mode;
+    ga.model = lstm.model;
+    ga.train = ga.train.whole_episodes();
+    ga.train.epochs = lstm.train.epochs;
+    EXPECT_EQ(lstm.to_json(), ga.to_json()) << mode;
+  }
+}
+
 }  // namespace
 }  // namespace raygate::eval
