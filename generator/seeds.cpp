@@ -11,10 +11,10 @@ uint64_t episode_seed(SeedStream stream, uint64_t run_seed, uint64_t index) {
   return (uint64_t(stream) << 56) | (run_seed << 24) | index;
 }
 
-SeedStream stream_of(uint64_t seed) {
+EpisodeSeedParts episode_seed_parts(uint64_t seed) {
   const auto s = static_cast<uint8_t>(seed >> 56);
   if (s < 1 || s > 3) throw std::invalid_argument("seed " + std::to_string(seed) + " belongs to no stream");
-  return static_cast<SeedStream>(s);
+  return {static_cast<SeedStream>(s), (seed >> 24) & 0xFFFFFFFFu, seed & (kMaxEpisodesPerRun - 1)};
 }
 
 const char* to_string(SeedStream s) {

@@ -13,8 +13,13 @@ inline constexpr uint64_t kMaxEpisodesPerRun = uint64_t{1} << 24;
 
 // Throws std::invalid_argument when index >= kMaxEpisodesPerRun or run_seed >= 2^32.
 uint64_t episode_seed(SeedStream stream, uint64_t run_seed, uint64_t index);
-// The stream an episode seed belongs to; throws std::invalid_argument for a seed of none.
-SeedStream stream_of(uint64_t seed);
+// An episode seed taken apart: episode_seed(p.stream, p.run_seed, p.index) == seed.
+struct EpisodeSeedParts {
+  SeedStream stream;
+  uint64_t run_seed, index;
+};
+// Throws std::invalid_argument for a seed of no stream.
+EpisodeSeedParts episode_seed_parts(uint64_t seed);
 const char* to_string(SeedStream s);
 
 }  // namespace raygate

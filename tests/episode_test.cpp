@@ -119,12 +119,15 @@ TEST(Seeds, StreamsNeverShareASeed) {
     for (uint64_t run : {uint64_t{0}, uint64_t{1}, uint64_t{4294967295}})
       for (uint64_t i : {uint64_t{0}, uint64_t{1}, kMaxEpisodesPerRun - 1}) {
         const uint64_t seed = episode_seed(s, run, i);
-        EXPECT_EQ(stream_of(seed), s);
+        const EpisodeSeedParts parts = episode_seed_parts(seed);
+        EXPECT_EQ(parts.stream, s);
+        EXPECT_EQ(parts.run_seed, run);
+        EXPECT_EQ(parts.index, i);
         EXPECT_TRUE(seen.insert(seed).second);
       }
   EXPECT_THROW(episode_seed(SeedStream::Train, 0, kMaxEpisodesPerRun), std::invalid_argument);
   EXPECT_THROW(episode_seed(SeedStream::Train, 1ull << 32, 0), std::invalid_argument);
-  EXPECT_THROW(stream_of(12345), std::invalid_argument);
+  EXPECT_THROW(episode_seed_parts(12345), std::invalid_argument);
 }
 
 TEST(World, TurnsMovesWallsAndEndings) {

@@ -61,7 +61,7 @@ TEST(Eval, NeverUsesATrainingSeed) {
       ASSERT_EQ(sink.seeds.size(), 200u);
       EXPECT_EQ(r.episodes, 200u);
       for (uint64_t seed : sink.seeds) {
-        EXPECT_EQ(stream_of(seed), split == Split::Train ? SeedStream::MtEval : SeedStream::ZslEval);
+        EXPECT_EQ(episode_seed_parts(seed).stream, split == Split::Train ? SeedStream::MtEval : SeedStream::ZslEval);
         EXPECT_EQ(train_seeds.count(seed), 0u);
       }
       // Episodes of the test split use the 15 zero-shot instructions only.

@@ -3,7 +3,7 @@ environment (docs/python.md)."""
 import gymnasium as _gym
 
 from . import _core
-from ._core import __version__, episode_seed, vocabulary, instructions
+from ._core import __version__, episode_seed, episode_seed_parts, vocabulary, instructions
 from .env import ACTIONS, MODES, STREAMS, Env, eval_stream
 from .vec_env import VecEnv
 

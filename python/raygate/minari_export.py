@@ -81,7 +81,7 @@ def _replay(env: gym.Env, dataset, number: int):
     """Episode `number` of the dataset played again in env, as a Minari EpisodeBuffer."""
     from minari.data_collector import EpisodeBuffer
     ep = dataset.episodes[number]
-    run_seed, index = (ep.seed >> 24) & 0xFFFFFFFF, ep.seed & 0xFFFFFF
+    _, run_seed, index = _core.episode_seed_parts(ep.seed)
     options = {"episode_index": index}
     obs, info = env.reset(seed=run_seed, options=options)
     if info["episode_seed"] != ep.seed or obs["instruction"] != ep.instruction:

@@ -31,6 +31,13 @@ void bind_catalog(py::module_& m) {
       py::arg("stream"), py::arg("run_seed"), py::arg("index"),
       "stream << 56 | run_seed << 24 | index, as the CLI derives its maps");
   m.def(
+      "episode_seed_parts",
+      [](uint64_t seed) {
+        const EpisodeSeedParts p = as_value_error([&] { return episode_seed_parts(seed); });
+        return py::make_tuple(to_string(p.stream), p.run_seed, p.index);
+      },
+      py::arg("seed"), "(stream, run_seed, index) of an episode seed: episode_seed's inverse");
+  m.def(
       "choose_actions",
       [](py::array_t<float, py::array::c_style | py::array::forcecast> probabilities,
          py::array_t<uint64_t, py::array::c_style | py::array::forcecast> episode_seeds,

@@ -85,8 +85,9 @@ def test_python_and_cli_greedy_evaluations_agree(tmp_path, cli_json, kind, mode)
     # Per instruction: which episodes succeeded, grouped as the CLI reports them.
     by_text = {}
     for s, o in zip(py["episode_seeds"], py["outcomes"]):
-        env = raygate.Env(mode=mode, stream="mt-eval", seed=(s >> 24) & 0xFFFFFFFF, width=W, height=H)
-        text = env.reset(options={"episode_index": s & 0xFFFFFF})[0]["instruction"]
+        stream, run_seed, index = raygate.episode_seed_parts(s)
+        env = raygate.Env(mode=mode, stream=stream, seed=run_seed, width=W, height=H)
+        text = env.reset(options={"episode_index": index})[0]["instruction"]
         e = by_text.setdefault(text, [0, 0])
         e[0] += 1
         e[1] += o == "success"

@@ -25,8 +25,9 @@ def test_dataset_steps_are_the_env_states_with_the_oracle_labels(shards):
     assert len(ds) == sum(ep.length for ep in ds.episodes)
     env = raygate.Env(mode="medium", width=64, height=36)
     for ep in ds.episodes:
-        run_seed = (ep.seed >> 24) & 0xFFFFFFFF
-        obs, info = env.reset(seed=run_seed, options={"episode_index": ep.seed & 0xFFFFFF})
+        stream, run_seed, index = raygate.episode_seed_parts(ep.seed)
+        assert stream == "train"
+        obs, info = env.reset(seed=run_seed, options={"episode_index": index})
         assert info["episode_seed"] == ep.seed and obs["instruction"] == ep.instruction
         np.testing.assert_array_equal(obs["tokens"], ep.tokens)
         for t in range(ep.length):

@@ -64,6 +64,11 @@ def test_same_seed_same_episode_and_other_seed_other_map():
     assert info["episode_seed"] == raygate.episode_seed("train", 11, 0)
     _, info = a.reset(options={"episode_index": 2})
     assert info["episode_seed"] == raygate.episode_seed("train", 11, 2)
+    assert raygate.episode_seed_parts(info["episode_seed"]) == ("train", 11, 2)
+    last = raygate.episode_seed("zsl-eval", 2**32 - 1, 2**24 - 1)
+    assert raygate.episode_seed_parts(last) == ("zsl-eval", 2**32 - 1, 2**24 - 1)
+    with pytest.raises(ValueError, match="belongs to no stream"):
+        raygate.episode_seed_parts(12345)
 
 
 def test_rewards_and_endings():

@@ -44,7 +44,7 @@ def test_vec_env_plays_the_episodes_env_plays():
     assert len(ended) >= 8
     env = raygate.Env(mode="medium", seed=9, **SMALL)
     for seed, (outcome, length, last_reward) in ended.items():
-        obs, info = env.reset(options={"episode_index": seed & 0xFFFFFF})
+        obs, info = env.reset(options={"episode_index": raygate.episode_seed_parts(seed)[2]})
         assert info["episode_seed"] == seed
         np.testing.assert_array_equal(obs["image"], first[seed])
         while True:
