@@ -59,6 +59,9 @@ void add_dagger(CLI::App& root) {
                   "A BC run folder with the same flags but --algo bc: DAgger's round 1 (beta 1) is BC's bit for bit, "
                   "so it is copied from there instead of recomputed (when that run has finished round 1 at the same "
                   "thread count; otherwise this run says why and computes its own)");
+  cmd->add_option("--encoder-from", o.encoder_from,
+                  "--model ga-lstm: round 1 starts from this ga checkpoint's encoder (conv1-3, embedding, gru, "
+                  "attention); later rounds continue from the previous round as always");
   cmd->add_flag("--quiet", f->quiet, "No progress on stderr");
   cmd->add_flag("--json", f->json, "Print the rounds as one JSON object on stdout");
   add_env_flags(*cmd, f->env);

@@ -45,6 +45,9 @@ void add_train(CLI::App& root) {
                   "equals an uninterrupted run at the same thread count");
   cmd->add_option("--warm-start", o.warm_start,
                   "Start from this checkpoint's weights and optimiser state as a new run (e.g. a DAgger round)");
+  cmd->add_option("--encoder-from", o.encoder_from,
+                  "--model ga-lstm: start from this ga checkpoint's encoder (conv1-3, embedding, gru, attention), the "
+                  "rest drawn from --seed; where ga-lstm alone stays at the action prior (docs/training.md)");
   cmd->add_flag("--no-prefetch", f->no_prefetch, "Read batches on the training thread (no reader thread)");
   cmd->add_flag("--quiet", f->quiet, "No progress on stderr");
   cmd->add_flag("--json", f->json, "Print the result as one JSON object on stdout");

@@ -281,6 +281,32 @@ TEST_F(DaggerTest, FrameInstructionsReachEveryRoundsTraining) {
   EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
+// --encoder-from reaches round 1's training alone (the later rounds continue from the round
+// before) and the run's record; only ga-lstm takes it.
+TEST_F(DaggerTest, EncoderFromStartsRoundOneOfARecurrentRun) {
+  DaggerOptions ga = tiny(ImitationAlgo::bc, path("ga"));
+  ga.rounds = 1;
+  const std::string encoder = run_dagger(ga).rounds.at(0).checkpoint;
+  DaggerOptions o = tiny(ImitationAlgo::dagger, path("lstm"));
+  o.model = ModelKind::ga_lstm;
+  o.train = o.train.whole_episodes();
+  o.rounds = 2;
+  o.encoder_from = encoder;
+  const DaggerResult r = run_dagger(o);
+  ASSERT_EQ(r.rounds.size(), 2u);
+  const TrainOptions first = TrainOptions::from_json(load_checkpoint_header(r.rounds[0].checkpoint).train_config_json);
+  const TrainOptions second = TrainOptions::from_json(load_checkpoint_header(r.rounds[1].checkpoint).train_config_json);
+  EXPECT_EQ(first.encoder_from, encoder);
+  EXPECT_TRUE(first.warm_start.empty());
+  EXPECT_TRUE(second.encoder_from.empty());
+  EXPECT_EQ(second.warm_start, r.rounds[0].checkpoint);
+  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["encoder_from"], encoder);
+  EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("encoder_from"));
+  DaggerOptions bad = tiny(ImitationAlgo::dagger, path("bad"));
+  bad.encoder_from = encoder;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
 // A run's options carry their schema and every setting; a record of schema 1 (flat, the
 // settings at their then defaults left out) reads as the same options, and one made with a
 // setting since removed is refused by name.

@@ -136,6 +136,54 @@ TEST_F(TrainerTest, AFeedForwardCheckpointDoesNotResumeAsGaLstm) {
   EXPECT_TRUE(contains(msg, "checkpoint is a ga model, expected ga-lstm")) << msg;
 }
 
+// --encoder-from: the Gated-Attention encoder of a ga checkpoint, the recurrent head as a
+// fresh network of the same seed draws it; then trained as usual.
+TEST_F(TrainerTest, EncoderFromCopiesAGaNetworksEncoderAndDrawsTheRest) {
+  const std::string d = dataset("d", 1, 4, 4);
+  TrainOptions ff = options(d, path("ga.h5"));
+  ff.seed = 7;  // weights other than the recurrent network's draw
+  ff.config.epochs = 1;
+  train(ff);
+  TrainOptions fresh = recurrent_options(options(d, path("fresh.h5")));
+  fresh.config.epochs = 0;
+  train(fresh);
+  TrainOptions grafted = fresh;
+  grafted.out = path("grafted.h5");
+  grafted.encoder_from = path("ga.h5");
+  train(grafted);
+  const Checkpoint ga = load_checkpoint(path("ga.h5")), f = load_checkpoint(path("fresh.h5")),
+                   g = load_checkpoint(path("grafted.h5"));
+  int encoder = 0;
+  for (const NamedTensor& t : g.parameters) {
+    const NamedTensor* from = ga.find(t.name);
+    if (from) ++encoder;
+    EXPECT_EQ(t.values, (from ? from : f.find(t.name))->values) << t.name;
+  }
+  EXPECT_EQ(encoder, 13) << "conv1-3, embedding, gru (4), attention: weights and biases";
+  EXPECT_NE(g.find("conv1.weight")->values, f.find("conv1.weight")->values);
+  EXPECT_NE(g.train_config_json.find("encoder_from"), std::string::npos);
+  EXPECT_EQ(TrainOptions::from_json(g.train_config_json).encoder_from, path("ga.h5"));
+  EXPECT_EQ(f.train_config_json.find("encoder_from"), std::string::npos) << "absent when not given";
+  grafted.config.epochs = 1;
+  const TrainResult r = train(grafted);
+  EXPECT_TRUE(std::isfinite(r.epochs.back().train_loss));
+
+  // Refused: for another model, beside --warm-start, from a checkpoint that is not ga.
+  TrainOptions bad = ff;
+  bad.out = path("bad.h5");
+  bad.encoder_from = path("ga.h5");
+  EXPECT_TRUE(contains(error_of([&] { train(bad); }), "--encoder-from is for --model ga-lstm"));
+  bad = grafted;
+  bad.out = path("bad.h5");
+  bad.warm_start = path("fresh.h5");
+  EXPECT_TRUE(contains(error_of([&] { train(bad); }), "--encoder-from or --warm-start"));
+  bad.warm_start.clear();
+  bad.encoder_from = path("fresh.h5");
+  const std::string msg = error_of([&] { train(bad); });
+  EXPECT_TRUE(contains(msg, "fresh.h5") && contains(msg, "expected ga")) << msg;
+  EXPECT_FALSE(fs::exists(path("bad.h5")));
+}
+
 // ---- the recurrent policy ------------------------------------------------------------------
 
 RecurrentConfig small_config() {

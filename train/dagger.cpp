@@ -142,13 +142,17 @@ void DaggerOptions::validate() const {
                                  "mirror would contradict; give --no-mirror");
   require(threads >= 0, "--threads must be at least 0 (0: every core)");
   require(!out_dir.empty(), "no run folder given (--out)");
+  require(encoder_from.empty() || is_recurrent(model),
+          "--encoder-from is for --model ga-lstm (it copies a ga network's encoder into it)");
   env.validate();
 }
 
 json DaggerOptions::to_json() const {
-  return {{"schema", kRecordSchema}, {"algo", algo_name(algo)}, {"model", model_kind_name(model)},
-          {"mode", to_string(mode)}, {"rounds", rounds}, {"episodes_per_round", episodes_per_round},
-          {"seed", seed}, {"oracle", oracle}, {"env", env.to_json()}, {"settings", train.to_json()}};
+  json j = {{"schema", kRecordSchema}, {"algo", algo_name(algo)}, {"model", model_kind_name(model)},
+            {"mode", to_string(mode)}, {"rounds", rounds}, {"episodes_per_round", episodes_per_round},
+            {"seed", seed}, {"oracle", oracle}, {"env", env.to_json()}, {"settings", train.to_json()}};
+  if (!encoder_from.empty()) j["encoder_from"] = encoder_from;  // absent otherwise, as in earlier records
+  return j;
 }
 
 json migrate_options_record(const json& recorded) {
@@ -339,6 +343,7 @@ DaggerResult run_dagger(const DaggerOptions& options, const RoundEvaluator& eval
       const std::string partial = (run_dir / ("round-" + std::to_string(r) + ".partial.h5")).string();
       t.out = partial;
       t.warm_start = previous;
+      if (previous.empty()) t.encoder_from = o.encoder_from;
       if (fs::exists(partial)) {  // a killed attempt: continue its epochs exactly
         t.resume = partial;
         t.warm_start.clear();

@@ -61,6 +61,8 @@ struct DaggerOptions {
   // and checkpoint instead of generating and training them again. Not part of to_json():
   // the result is the same either way.
   std::string first_round_from;
+  // ga-lstm: a ga checkpoint whose encoder round 1's network starts from (TrainOptions::encoder_from).
+  std::string encoder_from;
 
   void validate() const;  // throws std::invalid_argument (SettingError for a setting) naming the bad option
   // Everything that determines the result (not threads or progress), with its schema

@@ -47,14 +47,19 @@ Checkpoint checkpoint_of(const Net& model, const std::string& kind, const RMSPro
 // Every parameter of `model` from `ckpt`, after checking kind, image size, vocabulary and
 // every name and shape.
 template <class Net>
-void copy_parameters(const std::string& path, const Checkpoint& ckpt, const std::string& kind, Net& model) {
-  require_model_kind(path, ckpt, kind);
+void require_same_frames(const std::string& path, const Checkpoint& ckpt, const Net& model) {
   if (ckpt.height != model.config().height || ckpt.width != model.config().width)
     fail(path, "checkpoint image size " + std::to_string(ckpt.height) + "x" + std::to_string(ckpt.width) +
                    ", model is " + std::to_string(model.config().height) + "x" + std::to_string(model.config().width));
   if (ckpt.vocabulary != model_vocabulary())
     fail(path, "checkpoint vocabulary (" + std::to_string(ckpt.vocabulary.size()) +
                    " words) differs from this raygate's (" + std::to_string(model_vocabulary().size()) + ")");
+}
+
+template <class Net>
+void copy_parameters(const std::string& path, const Checkpoint& ckpt, const std::string& kind, Net& model) {
+  require_model_kind(path, ckpt, kind);
+  require_same_frames(path, ckpt, model);
   const auto params = model.parameters();
   for (nn::Parameter<float>* p : params) {
     const NamedTensor* t = ckpt.find(p->name);
@@ -121,6 +126,22 @@ void load_parameters(const std::string& path, const Checkpoint& ckpt, Model& mod
 
 void load_parameters(const std::string& path, const Checkpoint& ckpt, RecurrentModel& model) {
   copy_parameters(path, ckpt, model_kind_name(ModelKind::ga_lstm), model);
+}
+
+void load_encoder(const std::string& path, const Checkpoint& ckpt, RecurrentModel& model) {
+  require_model_kind(path, ckpt, model_kind_name(ModelKind::gated_attention));
+  require_same_frames(path, ckpt, model);
+  int copied = 0;
+  for (nn::Parameter<float>* p : model.parameters()) {
+    const NamedTensor* t = ckpt.find(p->name);
+    if (!t) continue;  // the recurrent head: linear, lstm, time_emb_layer, actor_linear
+    if (t->shape != shape_of(*p))
+      fail(path, "tensor " + p->name + " has shape " + shape_text(t->shape) + ", the recurrent network's is " +
+                     shape_text(shape_of(*p)));
+    p->value = t->values;
+    ++copied;
+  }
+  if (copied == 0) fail(path, "no encoder tensor (conv1.weight ...) to copy");
 }
 
 RecurrentConfig recurrent_config_of(const std::string& path, const Checkpoint& ckpt) {

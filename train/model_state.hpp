@@ -28,6 +28,10 @@ RecurrentConfig recurrent_config_of(const std::string& path, const Checkpoint& c
 // image size, vocabulary, a name or a shape differs, or a tensor is missing or extra.
 void load_parameters(const std::string& path, const Checkpoint& ckpt, Model& model);
 void load_parameters(const std::string& path, const Checkpoint& ckpt, RecurrentModel& model);
+// Copies a ga checkpoint's Gated-Attention encoder (conv1-3, embedding, gru, attention: the
+// tensors both networks name alike) into `model`; its other weights stay as they are. Throws
+// CheckpointError naming the file for another kind, image size, vocabulary or shape.
+void load_encoder(const std::string& path, const Checkpoint& ckpt, RecurrentModel& model);
 
 // Copies the optimiser state (square_avg etc.) and its step count into `optimiser`, whose
 // parameters must be `ckpt`'s. Throws CheckpointError when a kind the optimiser uses is

@@ -151,17 +151,18 @@ void TrainOptions::validate() const {
   require(threads >= 0, "--threads must be at least 0 (0: every core)");
   require(!out.empty(), "no output checkpoint (--out)");
   require(resume.empty() || warm_start.empty(), "give --resume or --warm-start, not both");
+  if (!encoder_from.empty()) {
+    require(is_recurrent(model), "--encoder-from is for --model ga-lstm (it copies a ga network's encoder into it)");
+    require(warm_start.empty(), "give --encoder-from or --warm-start, not both");
+  }
 }
 
 std::string TrainOptions::to_json() const {
-  return json({{"schema", kRecordSchema},
-               {"data", data},
-               {"model", model_kind_name(model)},
-               {"seed", seed},
-               {"threads", threads},
-               {"warm_start", warm_start},
-               {"settings", config.to_json()}})
-      .dump();
+  json j = {{"schema", kRecordSchema}, {"data", data},         {"model", model_kind_name(model)},
+            {"seed", seed},            {"threads", threads}, {"warm_start", warm_start},
+            {"settings", config.to_json()}};
+  if (!encoder_from.empty()) j["encoder_from"] = encoder_from;
+  return j.dump();
 }
 
 TrainOptions TrainOptions::from_json(const std::string& text) {
@@ -178,6 +179,7 @@ TrainOptions TrainOptions::from_json(const std::string& text) {
     if (j.contains("seed")) o.seed = j["seed"].get<uint64_t>();
     if (j.contains("threads")) o.threads = j["threads"].get<int>();
     if (j.contains("warm_start")) o.warm_start = j["warm_start"].get<std::string>();
+    if (j.contains("encoder_from")) o.encoder_from = j["encoder_from"].get<std::string>();
     o.config = TrainConfig::from_json(schema == 1 ? migrate_v1_settings(j) : j.at("settings"), TrainConfig());
   } catch (const json::exception& e) {
     throw std::invalid_argument(std::string("training config: ") + e.what());
@@ -303,7 +305,8 @@ Validation validate_model(Net& model, const Prepared& p, int batch, LossKind los
   return v;
 }
 
-// Step 2: weights and optimiser state from --resume or --warm-start; returns the epochs done.
+// Step 2: weights and optimiser state from --resume or --warm-start, or a fresh network
+// with --encoder-from's encoder; returns the epochs done.
 template <class Net>
 int restore(const TrainOptions& options, const TrainingData& data, Net& model, RMSProp<float>& optimiser,
             TrainResult& result) {
@@ -341,6 +344,9 @@ int restore(const TrainOptions& options, const TrainingData& data, Net& model, R
     bool has_all = true;
     for (const std::string& kind : optimiser.state_kinds()) has_all = has_all && ckpt.optimizer.count(kind);
     if (has_all) load_optimizer(options.warm_start, ckpt, optimiser);
+  }
+  if constexpr (std::is_same_v<Net, RecurrentModel>) {
+    if (!options.encoder_from.empty()) load_encoder(options.encoder_from, load_checkpoint(options.encoder_from), model);
   }
   return 0;
 }

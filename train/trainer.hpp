@@ -27,6 +27,8 @@ struct TrainOptions {
   std::string resume;        // continue this checkpoint: weights, optimiser, epoch, history
   std::string warm_start;    // start from this checkpoint's weights (and optimiser state),
                              // as a new run of config.epochs epochs (DAgger rounds)
+  std::string encoder_from;  // ga-lstm: a ga checkpoint whose encoder (conv1-3, embedding, gru,
+                             // attention) the new network starts from; the rest from the seed
   bool progress = true;      // progress lines on stderr
   bool prefetch = true;      // read the next batch while computing this one
   // Called after each training batch's backward, before the loss check and the update
@@ -36,7 +38,8 @@ struct TrainOptions {
 
   // Throws std::invalid_argument (SettingError for a setting) naming the first bad option.
   void validate() const;
-  // The checkpoint's train_config: {"schema", "data", "model", "seed", "threads", "warm_start", "settings"}.
+  // The checkpoint's train_config: {"schema", "data", "model", "seed", "threads", "warm_start",
+  // "settings"}, and "encoder_from" when given.
   std::string to_json() const;
   // Reads a train_config of any schema (version 1 through migrate_v1_settings).
   static TrainOptions from_json(const std::string& json);
