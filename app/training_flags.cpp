@@ -19,7 +19,8 @@ std::shared_ptr<TrainingFlags> add_training_flags(CLI::App& cmd, const std::stri
   const train::TrainConfig paper = train::TrainConfig::paper();
   cmd.add_option("--recipe", f->recipe,
                  "Training settings the other flags start from: measured (the defaults shown, the best measured; "
-                 "for ga-lstm without relabel, frame-instructions and drop-repeats; docs/training.md) | paper (the paper's: " +
+                 "for ga-lstm without relabel, frame-instructions and drop-repeats, at " +
+                     std::to_string(train::TrainConfig::recurrent().epochs) + " epochs; docs/training.md) | paper (the paper's: " +
                      train::loss_kind_name(paper.loss) + " loss, lr " + number_text(paper.lr) + ", batch " +
                      std::to_string(paper.batch) + ", " + std::to_string(paper.epochs) +
                      " epochs, no mirroring or relabelling, one instruction per frame; it collapses to always "
@@ -45,7 +46,7 @@ std::shared_ptr<TrainingFlags> add_training_flags(CLI::App& cmd, const std::stri
 
 train::TrainConfig recipe_settings(const TrainingFlags& flags, train::ModelKind model) {
   if (flags.recipe == "paper") return train::TrainConfig::paper();
-  return train::is_recurrent(model) ? train::TrainConfig().whole_episodes() : train::TrainConfig();
+  return train::is_recurrent(model) ? train::TrainConfig::recurrent() : train::TrainConfig();
 }
 
 train::TrainConfig training_config(const CLI::App& cmd, const TrainingFlags& flags, train::ModelKind model) {

@@ -20,7 +20,7 @@ struct TrainingFlags {
 // Adds --recipe and one flag per setting to `cmd`; `epochs_help` replaces the epochs line.
 std::shared_ptr<TrainingFlags> add_training_flags(CLI::App& cmd, const std::string& epochs_help);
 
-// The settings --recipe names for `model`: the measured defaults (TrainConfig::whole_episodes() for
+// The settings --recipe names for `model`: the measured defaults (TrainConfig::recurrent() for
 // ga-lstm) or the paper's.
 train::TrainConfig recipe_settings(const TrainingFlags& flags, train::ModelKind model);
 

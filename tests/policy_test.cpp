@@ -213,6 +213,25 @@ TEST_F(TrainerTest, CommandLineTrainsResumesAndPredicts) {
   EXPECT_TRUE(contains(r.err, "--model")) << r.err;
 }
 
+// `raygate train --model ga-lstm` without tuning flags trains at the recurrent network's
+// measured defaults (whole episodes, 12 epochs); a flag given still wins.
+TEST_F(TrainerTest, CommandLineTrainsGaLstmAtItsOwnDefaults) {
+  const std::string d = dataset("d", 1, 4, 4);
+  const std::string ck = path("lstm.h5");
+  CommandRun r = run("train --data " + d + " --model ga-lstm --threads 1 --quiet --out " + ck, dir_.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(load_checkpoint_header(ck).epoch, 12);
+  const TrainConfig c = TrainOptions::from_json(load_checkpoint_header(ck).train_config_json).config;
+  EXPECT_EQ(c, TrainConfig::recurrent());
+  EXPECT_EQ(c.relabel, 0);
+  EXPECT_EQ(c.frame_instructions, 1);
+  EXPECT_FALSE(c.drop_repeats);
+  EXPECT_EQ(c.lr, TrainConfig().lr);
+  r = run("train --data " + d + " --model ga-lstm --epochs 2 --threads 1 --quiet --out " + path("two.h5"), dir_.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(load_checkpoint_header(path("two.h5")).epoch, 2);
+}
+
 TEST_F(TrainerTest, MemoryBenchReportsEachRunsPeakRss) {
   bench::TrainMemoryOptions o;
   o.raygate = RAYGATE_BINARY;

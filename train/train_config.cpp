@@ -88,6 +88,12 @@ TrainConfig TrainConfig::whole_episodes() const {
   return c;
 }
 
+TrainConfig TrainConfig::recurrent() {
+  TrainConfig c = TrainConfig().whole_episodes();
+  c.epochs = 12;
+  return c;
+}
+
 void TrainConfig::require_whole_episodes() const {
   const std::string why = " it cuts episodes apart, and ga-lstm trains on whole episodes";
   if (frame_instructions != 1) throw SettingError("frame_instructions", " must be 1:" + why);

@@ -89,8 +89,11 @@ struct TrainConfig {
   static TrainConfig paper();
   // These settings without the per-state ones that cut an episode apart (frame_instructions,
   // drop_repeats) and without relabelling: what the recurrent network, which trains on whole
-  // episodes, takes. TrainConfig().whole_episodes() is its measured default.
+  // episodes, takes.
   TrainConfig whole_episodes() const;
+  // The recurrent network's measured defaults: TrainConfig().whole_episodes() at 12 epochs, as
+  // four undertrain it (docs/notes/2026-12-22-galstm-medium-prior.md).
+  static TrainConfig recurrent();
   // Throws SettingError naming the first per-state setting that is on.
   void require_whole_episodes() const;
 
