@@ -44,8 +44,7 @@ Checkpoint checkpoint_of(const Net& model, const std::string& kind, const RMSPro
   return c;
 }
 
-// Every parameter of `model` from `ckpt`, after checking kind, image size, vocabulary and
-// every name and shape.
+// The frames and words `model` is built for are `ckpt`'s.
 template <class Net>
 void require_same_frames(const std::string& path, const Checkpoint& ckpt, const Net& model) {
   if (ckpt.height != model.config().height || ckpt.width != model.config().width)
@@ -56,6 +55,8 @@ void require_same_frames(const std::string& path, const Checkpoint& ckpt, const 
                    " words) differs from this raygate's (" + std::to_string(model_vocabulary().size()) + ")");
 }
 
+// Every parameter of `model` from `ckpt`, after checking kind, image size, vocabulary and
+// every name and shape.
 template <class Net>
 void copy_parameters(const std::string& path, const Checkpoint& ckpt, const std::string& kind, Net& model) {
   require_model_kind(path, ckpt, kind);
