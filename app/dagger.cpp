@@ -62,6 +62,9 @@ void add_dagger(CLI::App& root) {
   cmd->add_option("--encoder-from", o.encoder_from,
                   "--model ga-lstm: round 1 starts from this ga checkpoint's encoder (conv1-3, embedding, gru, "
                   "attention); later rounds continue from the previous round as always");
+  cmd->add_option("--warm-start", o.warm_start,
+                  "Round 1 starts from this checkpoint's weights (the same --model), as each later round starts from "
+                  "the round before: e.g. an easy run's final.h5 for a medium run");
   cmd->add_flag("--quiet", f->quiet, "No progress on stderr");
   cmd->add_flag("--json", f->json, "Print the rounds as one JSON object on stdout");
   add_env_flags(*cmd, f->env);

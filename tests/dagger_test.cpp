@@ -307,6 +307,41 @@ TEST_F(DaggerTest, EncoderFromStartsRoundOneOfARecurrentRun) {
   EXPECT_THROW(bad.validate(), std::invalid_argument);
 }
 
+// --warm-start: round 1 starts from a checkpoint of the same model (a curriculum: an easy
+// run's network for a medium run), each later round from the round before.
+TEST_F(DaggerTest, WarmStartStartsRoundOneFromACheckpoint) {
+  DaggerOptions easy = tiny(ImitationAlgo::dagger, path("easy"));
+  easy.rounds = 1;
+  const std::string start = run_dagger(easy).rounds.at(0).checkpoint;
+  DaggerOptions o = tiny(ImitationAlgo::dagger, path("medium"));
+  o.mode = Mode::Medium;
+  o.rounds = 2;
+  o.warm_start = start;
+  const DaggerResult r = run_dagger(o);
+  ASSERT_EQ(r.rounds.size(), 2u);
+  auto started_from = [](const std::string& checkpoint) {
+    return TrainOptions::from_json(load_checkpoint_header(checkpoint).train_config_json).warm_start;
+  };
+  EXPECT_EQ(started_from(r.rounds[0].checkpoint), start);
+  EXPECT_EQ(started_from(r.rounds[1].checkpoint), r.rounds[0].checkpoint);
+  EXPECT_EQ(read_json(fs::path(o.out_dir) / "state.json")["options"]["warm_start"], start);
+  EXPECT_FALSE(tiny(ImitationAlgo::dagger, "x").to_json().contains("warm_start"));
+  // Another model's checkpoint is refused by the round's training, naming the file.
+  DaggerOptions lstm = tiny(ImitationAlgo::dagger, path("lstm"));
+  lstm.model = ModelKind::ga_lstm;
+  lstm.train = lstm.train.whole_episodes();
+  lstm.rounds = 1;
+  lstm.warm_start = start;
+  try {
+    run_dagger(lstm);
+    ADD_FAILURE() << "a ga checkpoint started a ga-lstm run";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find(start), std::string::npos) << e.what();
+  }
+  lstm.encoder_from = start;
+  EXPECT_THROW(lstm.validate(), std::invalid_argument) << "--encoder-from beside --warm-start";
+}
+
 // A run's options carry their schema and every setting; a record of schema 1 (flat, the
 // settings at their then defaults left out) reads as the same options, and one made with a
 // setting since removed is refused by name.

@@ -144,6 +144,7 @@ void DaggerOptions::validate() const {
   require(!out_dir.empty(), "no run folder given (--out)");
   require(encoder_from.empty() || is_recurrent(model),
           "--encoder-from is for --model ga-lstm (it copies a ga network's encoder into it)");
+  require(encoder_from.empty() || warm_start.empty(), "give --encoder-from or --warm-start, not both");
   env.validate();
 }
 
@@ -151,7 +152,9 @@ json DaggerOptions::to_json() const {
   json j = {{"schema", kRecordSchema}, {"algo", algo_name(algo)}, {"model", model_kind_name(model)},
             {"mode", to_string(mode)}, {"rounds", rounds}, {"episodes_per_round", episodes_per_round},
             {"seed", seed}, {"oracle", oracle}, {"env", env.to_json()}, {"settings", train.to_json()}};
-  if (!encoder_from.empty()) j["encoder_from"] = encoder_from;  // absent otherwise, as in earlier records
+  // Absent when not given, as in earlier records.
+  if (!encoder_from.empty()) j["encoder_from"] = encoder_from;
+  if (!warm_start.empty()) j["warm_start"] = warm_start;
   return j;
 }
 
@@ -342,7 +345,8 @@ DaggerResult run_dagger(const DaggerOptions& options, const RoundEvaluator& eval
       t.progress = o.progress;
       const std::string partial = (run_dir / ("round-" + std::to_string(r) + ".partial.h5")).string();
       t.out = partial;
-      t.warm_start = previous;
+      const std::string start_from = previous.empty() ? o.warm_start : previous;  // round 1: --warm-start's
+      t.warm_start = start_from;
       if (previous.empty()) t.encoder_from = o.encoder_from;
       if (fs::exists(partial)) {  // a killed attempt: continue its epochs exactly
         t.resume = partial;
@@ -357,7 +361,7 @@ DaggerResult run_dagger(const DaggerOptions& options, const RoundEvaluator& eval
         if (t.resume.empty()) throw;
         say(o.progress, head + ": cannot resume the round's training (" + e.what() + "); starting it again");
         t.resume.clear();
-        t.warm_start = previous;
+        t.warm_start = start_from;
         mpi::barrier();  // every rank has read the partial checkpoint before rank 0 removes it
         if (job.rank == 0) fs::remove(partial);
         tr = train(t);

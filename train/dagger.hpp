@@ -63,6 +63,9 @@ struct DaggerOptions {
   std::string first_round_from;
   // ga-lstm: a ga checkpoint whose encoder round 1's network starts from (TrainOptions::encoder_from).
   std::string encoder_from;
+  // A checkpoint of the same model whose weights round 1 starts from, as each later round
+  // starts from the round before (e.g. an easy run's final.h5 for a medium run).
+  std::string warm_start;
 
   void validate() const;  // throws std::invalid_argument (SettingError for a setting) naming the bad option
   // Everything that determines the result (not threads or progress), with its schema
