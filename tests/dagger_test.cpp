@@ -338,6 +338,10 @@ TEST_F(DaggerTest, WarmStartStartsRoundOneFromACheckpoint) {
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find(start), std::string::npos) << e.what();
   }
+  bool generated = false;
+  if (fs::exists(path("lstm")))
+    for (const auto& e : fs::recursive_directory_iterator(path("lstm"))) generated |= e.path().extension() == ".h5";
+  EXPECT_FALSE(generated) << "refused before round 1 generated its episodes";
   lstm.encoder_from = start;
   EXPECT_THROW(lstm.validate(), std::invalid_argument) << "--encoder-from beside --warm-start";
 }

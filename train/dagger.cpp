@@ -257,6 +257,13 @@ DaggerResult run_dagger(const DaggerOptions& options, const RoundEvaluator& eval
     say(o.progress, o.out_dir + ": all " + std::to_string(o.rounds) + " rounds already finished");
     return result;
   }
+  if (result.rounds.empty()) {  // round 1's start, refused before anything is generated
+    if (!o.warm_start.empty())
+      require_model_kind(o.warm_start, load_checkpoint_header(o.warm_start), model_kind_name(o.model));
+    if (!o.encoder_from.empty())
+      require_model_kind(o.encoder_from, load_checkpoint_header(o.encoder_from),
+                         model_kind_name(ModelKind::gated_attention));
+  }
   if (result.resumed_from > 0)
     say(o.progress, "resuming " + o.out_dir + " after round " + std::to_string(result.resumed_from) + " of " +
                         std::to_string(o.rounds));
